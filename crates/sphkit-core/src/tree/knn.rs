@@ -15,6 +15,11 @@ use crate::space::Metric;
 use rayon::prelude::*;
 use std::cmp::Ordering;
 
+/// The guessed k-th distance of a point of a leaf: this times that of the nearest point done.
+const GUESS: f64 = 1.1;
+/// A leaf's neighbour search reaches this times its estimated k-th neighbour distance.
+const REACH: f64 = 1.25;
+
 /// Per-thread state of kNN searches.
 pub struct KnnSearch<const D: usize> {
     k: usize,
@@ -156,37 +161,114 @@ impl<const D: usize> KdTree<D> {
         if start == end {
             return;
         }
-        let p0 = self.points[start];
-        // no bound carried over from another leaf: what a thread did before must not matter
+        let k = s.k;
         s.prev = None;
-        self.search(metric, &p0, s);
-        f(start, &s.buf);
-        if end == start + 1 {
-            return;
-        }
-        let dk0 = s.buf[s.k - 1].0.sqrt();
-        let slack = 1.0 + 1e-9;
-        let diameter2 = metric.box_dist2(&nd.lo, &nd.hi, &nd.hi);
-        if diameter2 > 16.0 * dk0 * dk0 {
-            // a leaf much wider than its points' neighbourhoods (sparse, clustered regions):
-            // searching point by point is cheaper than one group walk
-            for i in start + 1..end {
-                self.search(metric, &self.points[i], s);
-                f(i, &s.buf);
+        let mut reach = match self.reach_estimate(leaf, k) {
+            Some(r) => r,
+            None => {
+                // no volume to estimate a density from (duplicates, points on a plane): one
+                // exact search sets the scale
+                self.search(metric, &self.points[start], s);
+                s.buf[k - 1].0.sqrt() * REACH
             }
-            return;
+        };
+        let mut cand = std::mem::take(&mut s.cand);
+        self.collect_leaves(metric, leaf, reach, leaves, stack, &mut cand);
+        // (point, k-th distance) of the leaf's points done so far
+        let mut done: [([f64; D], f64); 64] = [([0.0; D], 0.0); 64];
+        let mut n_done = 0;
+        for i in start..end {
+            let x = &self.points[i];
+            // guess: the nearest done point's k-th distance, a little enlarged; if at least k
+            // points lie inside a radius, they include the k nearest (and all their ties)
+            let mut guess = reach;
+            let mut near2 = f64::INFINITY;
+            for (q, dk) in &done[..n_done] {
+                let d2 = metric.dist2(x, q);
+                if d2 < near2 {
+                    (near2, guess) = (d2, (dk * GUESS).min(reach));
+                }
+            }
+            let mut len = 0;
+            if guess < reach {
+                len = Self::scan(
+                    metric,
+                    x,
+                    leaves,
+                    &self.nodes,
+                    &self.points,
+                    guess * guess,
+                    &mut cand,
+                );
+            }
+            if len < k {
+                len = Self::scan(
+                    metric,
+                    x,
+                    leaves,
+                    &self.nodes,
+                    &self.points,
+                    reach * reach,
+                    &mut cand,
+                );
+            }
+            if len >= k {
+                s.buf.clear();
+                s.buf.extend_from_slice(&cand[..len]);
+                self.finish(&mut s.buf, k, s.sorted);
+            } else {
+                // fewer than k points within the reach: search the tree for this one, and
+                // widen the reach for the rest of the leaf
+                self.search(metric, x, s);
+                reach = reach.max(s.buf[k - 1].0.sqrt() * REACH);
+                self.collect_leaves(metric, leaf, reach, leaves, stack, &mut cand);
+            }
+            let dk = s.buf[k - 1].0.sqrt();
+            s.prev = Some((*x, dk));
+            if n_done < done.len() {
+                done[n_done] = (*x, dk);
+                n_done += 1;
+            }
+            f(i, &s.buf);
         }
-        let reach = self.points[start + 1..end]
-            .iter()
-            .map(|p| (dk0 + metric.dist2(p, &p0).sqrt()) * slack + 1e-300)
-            .fold(0.0, f64::max);
-        // leaves within `reach` of this leaf's box
+        s.cand = cand;
+    }
+
+    /// An estimate of the k-th neighbour distance in leaf `leaf`, enlarged by [`REACH`]: from
+    /// the mean density of its smallest ancestor holding `4k` points (or the root),
+    /// `n / V_box = k / (V_D d_k^D)`. `None` when that box has no volume.
+    fn reach_estimate(&self, leaf: usize, k: usize) -> Option<f64> {
+        let mut node = leaf;
+        let count = |nd: &super::Node<D>| (nd.end - nd.start) as f64;
+        while node > 0 && count(&self.nodes[node]) < (4 * k) as f64 {
+            node = (node - 1) / 2;
+        }
+        let nd = &self.nodes[node];
+        let volume: f64 = (0..D).map(|a| nd.hi[a] - nd.lo[a]).product();
+        let unit_ball = [2.0, std::f64::consts::PI, 4.0 / 3.0 * std::f64::consts::PI][D - 1];
+        let dk = (k as f64 * volume / (count(nd) * unit_ball)).powf(1.0 / D as f64);
+        (dk > 0.0 && dk.is_finite()).then_some(dk * REACH)
+    }
+
+    /// The leaves within `reach` of leaf `leaf`'s box, and candidate slots for all their points.
+    fn collect_leaves<M: Metric<D>>(
+        &self,
+        metric: M,
+        leaf: usize,
+        reach: f64,
+        leaves: &mut Vec<usize>,
+        stack: &mut Vec<usize>,
+        cand: &mut Vec<(f64, u32)>,
+    ) {
+        let nd = &self.nodes[leaf];
+        // a hair wider than the reach, so that rounding cannot drop a leaf at the edge
+        let r2 = (reach * (1.0 + 1e-9)) * (reach * (1.0 + 1e-9));
         leaves.clear();
         stack.clear();
         stack.push(0);
         while let Some(node) = stack.pop() {
             let b = &self.nodes[node];
-            if metric.box_box_dist2((&nd.lo, &nd.hi), (&b.lo, &b.hi)) > reach * reach {
+            if metric.box_box_dist2((&nd.lo, &nd.hi), (&b.lo, &b.hi)) > r2 {
                 continue;
             }
             if self.is_leaf(node) {
@@ -198,56 +280,37 @@ impl<const D: usize> KdTree<D> {
         }
         let total: usize =
             leaves.iter().map(|&l| (self.nodes[l].end - self.nodes[l].start) as usize).sum();
-        // candidate slots, sized once per leaf (refilling them per point would cost as much as
-        // the search)
-        let mut cand = std::mem::take(&mut s.cand);
+        // sized once per leaf: refilling them per point would cost as much as the search
         if cand.len() < total + 1 {
             cand.resize(total + 1, (0.0, 0));
         }
-        // (point, k-th distance) of the leaf's points done so far: each bounds the next ones
-        let mut done: [([f64; D], f64); 64] = [([0.0; D], 0.0); 64];
-        done[0] = (p0, dk0);
-        let mut n_done = 1;
-        for i in start + 1..end {
-            let x = &self.points[i];
-            let r = done[..n_done]
-                .iter()
-                .map(|(q, dk)| dk + metric.dist2(x, q).sqrt())
-                .fold(f64::INFINITY, f64::min)
-                * slack
-                + 1e-300;
-            // the previous point's k neighbours are k real points: the farthest of them from x
-            // bounds d_k(x) exactly, and usually far more tightly than the triangle inequality
-            let from_prev = s.buf.iter().map(|&(_, j)| metric.dist2(x, &self.points[j as usize]));
-            let r2 = from_prev.fold(0.0f64, f64::max).min(r * r);
-            // branch-free append: write every candidate, advance only for those inside r
-            let mut len = 0;
-            for &l in leaves.iter() {
-                let b = &self.nodes[l];
-                if metric.box_dist2(x, &b.lo, &b.hi) > r2 {
-                    continue;
-                }
-                for j in b.start as usize..b.end as usize {
-                    let d2 = metric.dist2(x, &self.points[j]);
-                    cand[len] = (d2, j as u32);
-                    len += (d2 <= r2) as usize;
-                }
+    }
+
+    /// Append every point of `leaves` within `r2` of `x` to `cand` (branch-free: each point is
+    /// written, the length advances only for those inside); returns how many.
+    #[inline(always)]
+    fn scan<M: Metric<D>>(
+        metric: M,
+        x: &[f64; D],
+        leaves: &[usize],
+        nodes: &[super::Node<D>],
+        points: &[[f64; D]],
+        r2: f64,
+        cand: &mut [(f64, u32)],
+    ) -> usize {
+        let mut len = 0;
+        for &l in leaves {
+            let b = &nodes[l];
+            if metric.box_dist2(x, &b.lo, &b.hi) > r2 {
+                continue;
             }
-            s.buf.clear();
-            s.buf.extend_from_slice(&cand[..len]);
-            if s.buf.len() < s.k {
-                // only possible through rounding in the bound: fall back to a full search
-                self.search(metric, x, s);
-            } else {
-                self.finish(&mut s.buf, s.k, s.sorted);
+            for j in b.start as usize..b.end as usize {
+                let d2 = metric.dist2(x, &points[j]);
+                cand[len] = (d2, j as u32);
+                len += (d2 <= r2) as usize;
             }
-            if n_done < done.len() {
-                done[n_done] = (*x, s.buf[s.k - 1].0.sqrt());
-                n_done += 1;
-            }
-            f(i, &s.buf);
         }
-        s.cand = cand;
+        len
     }
 
     /// Order candidates by (squared distance, caller index).

@@ -1,0 +1,48 @@
+//! Smoothing lengths (k = 32) of N uniform or Plummer points, timed: a target for `perf`.
+//!
+//! `cargo run --profile profiling -p sphkit-core --example knn_profile -- [uniform|plummer] [N] [reps]`
+
+use sphkit_core::tree::DEFAULT_LEAFSIZE;
+use sphkit_core::KdTree;
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let dist = args.get(1).map_or("uniform", |s| s.as_str()).to_string();
+    let n: usize = args.get(2).map_or(1_000_000, |s| s.parse::<f64>().unwrap() as usize);
+    let reps: usize = args.get(3).map_or(3, |s| s.parse().unwrap());
+    let mut s = 42u64;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let pts: Vec<[f64; 3]> = (0..n)
+        .map(|_| {
+            if dist == "plummer" {
+                // r = 1 / sqrt(m^(-2/3) - 1), isotropic direction
+                let m = next().max(1e-12) * 0.9963;
+                let r = 1.0 / (m.powf(-2.0 / 3.0) - 1.0).sqrt();
+                let (c, phi) = (2.0 * next() - 1.0, 2.0 * std::f64::consts::PI * next());
+                let st = (1.0 - c * c).sqrt();
+                [r * st * phi.cos(), r * st * phi.sin(), r * c]
+            } else {
+                [next(), next(), next()]
+            }
+        })
+        .collect();
+    for _ in 0..reps {
+        let t0 = Instant::now();
+        let tree = KdTree::new(&pts, None, DEFAULT_LEAFSIZE).unwrap();
+        let t1 = Instant::now();
+        let h = sphkit_core::smoothing::knn_smoothing_length(&tree, 32).unwrap();
+        let t2 = Instant::now();
+        let mean = h.iter().sum::<f64>() / n as f64;
+        println!(
+            "{dist} n={n} build {:.3} s  h {:.3} s  (mean h {mean:.5})",
+            (t1 - t0).as_secs_f64(),
+            (t2 - t1).as_secs_f64()
+        );
+    }
+}
