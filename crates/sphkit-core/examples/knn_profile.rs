@@ -34,7 +34,8 @@ fn main() {
         .collect();
     for _ in 0..reps {
         let t0 = Instant::now();
-        let tree = KdTree::new(&pts, None, DEFAULT_LEAFSIZE).unwrap();
+        let leafsize = std::env::var("LEAFSIZE").map_or(DEFAULT_LEAFSIZE, |v| v.parse().unwrap());
+        let tree = KdTree::new(&pts, None, leafsize).unwrap();
         let t1 = Instant::now();
         let h = sphkit_core::smoothing::knn_smoothing_length(&tree, 32).unwrap();
         let t2 = Instant::now();
@@ -43,6 +44,25 @@ fn main() {
             "{dist} n={n} build {:.3} s  h {:.3} s  (mean h {mean:.5})",
             (t1 - t0).as_secs_f64(),
             (t2 - t1).as_secs_f64()
+        );
+        if std::env::var("ONLY_H").is_ok() {
+            continue;
+        }
+        let t3 = Instant::now();
+        let mass = vec![1.0 / n as f64; n];
+        let pos = sphkit_core::sph::density(
+            &pts,
+            sphkit_core::particles::Mass::Equal(1.0 / n as f64),
+            sphkit_core::sph::Smoothing::Nearest(32),
+            sphkit_core::KernelKind::CubicSpline,
+            None,
+        )
+        .unwrap();
+        let t4 = Instant::now();
+        drop((mass, pos));
+        println!(
+            "  sph::density (build + h + rho + caller order) {:.3} s",
+            (t4 - t3).as_secs_f64()
         );
     }
 }

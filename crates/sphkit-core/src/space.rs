@@ -6,26 +6,66 @@
 use crate::error::{Result, SphError};
 
 /// How distances are measured: [`Open`] or [`Periodic`]. Generic so that each compiles tight.
+///
+/// Everything is built from two per-axis primitives, so that a distance computed one point at a
+/// time and one computed for a block of points (vectorised) round identically.
 pub trait Metric<const D: usize>: Copy + Send + Sync {
+    /// Separation `x_a - y_a` along axis `a` (minimum image when periodic).
+    fn sep(&self, a: usize, xa: f64, ya: f64) -> f64;
+
+    /// Distance along axis `a` from `xa` to the interval `[lo, hi]` (zero inside).
+    fn gap(&self, a: usize, xa: f64, lo: f64, hi: f64) -> f64;
+
+    /// Squared distance between the boxes `a` and `b` (zero where they overlap).
+    fn box_box_dist2(&self, a: (&[f64; D], &[f64; D]), b: (&[f64; D], &[f64; D])) -> f64;
+
     /// Separation vector `x - y` (minimum image when periodic).
-    fn separation(&self, x: &[f64; D], y: &[f64; D]) -> [f64; D];
+    #[inline(always)]
+    fn separation(&self, x: &[f64; D], y: &[f64; D]) -> [f64; D] {
+        std::array::from_fn(|a| self.sep(a, x[a], y[a]))
+    }
 
     /// Squared distance from `x` to `y`.
     #[inline(always)]
     fn dist2(&self, x: &[f64; D], y: &[f64; D]) -> f64 {
-        let d = self.separation(x, y);
         let mut s = 0.0;
-        for a in d {
-            s += a * a;
+        for a in 0..D {
+            let d = self.sep(a, x[a], y[a]);
+            s += d * d;
         }
         s
     }
 
     /// Squared distance from `x` to the axis-aligned box `[lo, hi]` (zero inside).
-    fn box_dist2(&self, x: &[f64; D], lo: &[f64; D], hi: &[f64; D]) -> f64;
+    #[inline(always)]
+    fn box_dist2(&self, x: &[f64; D], lo: &[f64; D], hi: &[f64; D]) -> f64 {
+        let mut s = 0.0;
+        for a in 0..D {
+            let d = self.gap(a, x[a], lo[a], hi[a]);
+            s += d * d;
+        }
+        s
+    }
+}
 
-    /// Squared distance between the boxes `a` and `b` (zero where they overlap).
-    fn box_box_dist2(&self, a: (&[f64; D], &[f64; D]), b: (&[f64; D], &[f64; D])) -> f64;
+/// `max(a, b)` for numbers that are not NaN (one instruction, unlike `f64::max`).
+#[inline(always)]
+pub fn fmax(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `min(a, b)` for numbers that are not NaN.
+#[inline(always)]
+pub fn fmin(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
 }
 
 /// An open (non-periodic) space.
@@ -86,29 +126,20 @@ impl<const D: usize> Periodic<D> {
 
 impl<const D: usize> Metric<D> for Open {
     #[inline(always)]
-    fn separation(&self, x: &[f64; D], y: &[f64; D]) -> [f64; D] {
-        let mut d = [0.0; D];
-        for a in 0..D {
-            d[a] = x[a] - y[a];
-        }
-        d
+    fn sep(&self, _a: usize, xa: f64, ya: f64) -> f64 {
+        xa - ya
     }
 
     #[inline(always)]
-    fn box_dist2(&self, x: &[f64; D], lo: &[f64; D], hi: &[f64; D]) -> f64 {
-        let mut s = 0.0;
-        for a in 0..D {
-            let d = (lo[a] - x[a]).max(x[a] - hi[a]).max(0.0);
-            s += d * d;
-        }
-        s
+    fn gap(&self, _a: usize, xa: f64, lo: f64, hi: f64) -> f64 {
+        fmax(fmax(lo - xa, xa - hi), 0.0)
     }
 
     #[inline(always)]
     fn box_box_dist2(&self, a: (&[f64; D], &[f64; D]), b: (&[f64; D], &[f64; D])) -> f64 {
         let mut s = 0.0;
         for k in 0..D {
-            let d = (b.0[k] - a.1[k]).max(a.0[k] - b.1[k]).max(0.0);
+            let d = fmax(fmax(b.0[k] - a.1[k], a.0[k] - b.1[k]), 0.0);
             s += d * d;
         }
         s
@@ -118,38 +149,30 @@ impl<const D: usize> Metric<D> for Open {
 impl<const D: usize> Metric<D> for Periodic<D> {
     // minimum image: dx -> dx - L round(dx / L), for |dx| < L
     #[inline(always)]
-    fn separation(&self, x: &[f64; D], y: &[f64; D]) -> [f64; D] {
-        let mut d = [0.0; D];
-        for a in 0..D {
-            let mut dx = x[a] - y[a];
-            if dx > self.half[a] {
-                dx -= self.length[a];
-            } else if dx < -self.half[a] {
-                dx += self.length[a];
-            }
-            d[a] = dx;
+    fn sep(&self, a: usize, xa: f64, ya: f64) -> f64 {
+        let dx = xa - ya;
+        if dx > self.half[a] {
+            dx - self.length[a]
+        } else if dx < -self.half[a] {
+            dx + self.length[a]
+        } else {
+            dx
         }
-        d
     }
 
     // distance to [lo, hi] or to its image shifted by one box length, whichever is nearer;
-    // each is rounded exactly as `separation` rounds it for the nearest corner, so the box
-    // distance never exceeds the distance to any point inside the box
+    // each is rounded exactly as `sep` rounds it for the nearest corner, so the box distance
+    // never exceeds the distance to any point inside the box
     #[inline(always)]
-    fn box_dist2(&self, x: &[f64; D], lo: &[f64; D], hi: &[f64; D]) -> f64 {
-        let mut s = 0.0;
-        for a in 0..D {
-            let l = self.length[a];
-            let d = if x[a] < lo[a] {
-                (lo[a] - x[a]).min((x[a] - hi[a]) + l)
-            } else if x[a] > hi[a] {
-                (x[a] - hi[a]).min(-((x[a] - lo[a]) - l))
-            } else {
-                0.0
-            };
-            s += d * d;
+    fn gap(&self, a: usize, xa: f64, lo: f64, hi: f64) -> f64 {
+        let l = self.length[a];
+        if xa < lo {
+            fmin(lo - xa, (xa - hi) + l)
+        } else if xa > hi {
+            fmin(xa - hi, -((xa - lo) - l))
+        } else {
+            0.0
         }
-        s
     }
 
     // the gap between the intervals, directly or with b shifted by +L or -L
@@ -158,10 +181,10 @@ impl<const D: usize> Metric<D> for Periodic<D> {
         let mut s = 0.0;
         for k in 0..D {
             let l = self.length[k];
-            let direct = (b.0[k] - a.1[k]).max(a.0[k] - b.1[k]).max(0.0);
-            let plus = (b.0[k] + l - a.1[k]).max(0.0);
-            let minus = (a.0[k] + l - b.1[k]).max(0.0);
-            let d = direct.min(plus).min(minus);
+            let direct = fmax(fmax(b.0[k] - a.1[k], a.0[k] - b.1[k]), 0.0);
+            let plus = fmax(b.0[k] + l - a.1[k], 0.0);
+            let minus = fmax(a.0[k] + l - b.1[k], 0.0);
+            let d = fmin(fmin(direct, plus), minus);
             s += d * d;
         }
         s

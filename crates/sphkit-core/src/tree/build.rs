@@ -1,6 +1,6 @@
 //! Tree construction: recursive median splits along the widest axis, in parallel.
 
-use super::{KdTree, Node};
+use super::{KdTree, Node, BLOCK};
 use crate::space::Periodic;
 use rayon::prelude::*;
 
@@ -18,34 +18,52 @@ pub(super) fn build<const D: usize>(
     while n.div_ceil(1usize << depth) > leafsize {
         depth += 1;
     }
-    let mut perm: Vec<u32> = (0..n as u32).collect();
-    partition(&mut perm, points, depth);
-    let sorted: Vec<[f64; D]> = perm.par_iter().map(|&i| points[i as usize]).collect();
+    // partition (point, index) records rather than indices into the points: the splits then
+    // read contiguous memory instead of chasing indices
+    let mut records: Vec<([f64; D], u32)> =
+        points.par_iter().enumerate().map(|(i, &p)| (p, i as u32)).collect();
+    partition(&mut records, depth);
+    let sorted: Vec<[f64; D]> = records.par_iter().map(|r| r.0).collect();
+    let perm: Vec<u32> = records.par_iter().map(|r| r.1).collect();
+    drop(records);
     let nodes = node_boxes(&sorted, depth);
-    KdTree { points: sorted, perm, nodes, first_leaf: (1usize << depth) - 1, periodic }
+    let first_leaf = (1usize << depth) - 1;
+    let slots = n.div_ceil(1usize << depth).div_ceil(BLOCK).max(1) * BLOCK;
+    let cols = columns(&sorted, &nodes[first_leaf..], slots);
+    KdTree { points: sorted, cols, slots, perm, nodes, first_leaf, periodic }
 }
 
-/// Reorder `perm` so that each of the `2^levels` leaves owns a contiguous, balanced range.
-fn partition<const D: usize>(perm: &mut [u32], points: &[[f64; D]], levels: u32) {
-    if levels == 0 || perm.len() <= 1 {
+/// Reorder the records so that each of the `2^levels` leaves owns a contiguous, balanced range.
+fn partition<const D: usize>(records: &mut [([f64; D], u32)], levels: u32) {
+    if levels == 0 || records.len() <= 1 {
         return;
     }
-    let (lo, hi) = bounds(perm.iter().map(|&i| &points[i as usize]));
+    let (lo, hi) = bounds(records.iter().map(|r| &r.0));
     let axis = (0..D).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
-    let mid = perm.len() / 2;
-    perm.select_nth_unstable_by(mid, |&a, &b| {
-        points[a as usize][axis].total_cmp(&points[b as usize][axis])
-    });
-    let (left, right) = perm.split_at_mut(mid);
+    let mid = records.len() / 2;
+    records.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
+    let (left, right) = records.split_at_mut(mid);
     if left.len() + right.len() > PARALLEL_SPLIT {
-        rayon::join(
-            || partition(left, points, levels - 1),
-            || partition(right, points, levels - 1),
-        );
+        rayon::join(|| partition(left, levels - 1), || partition(right, levels - 1));
     } else {
-        partition(left, points, levels - 1);
-        partition(right, points, levels - 1);
+        partition(left, levels - 1);
+        partition(right, levels - 1);
     }
+}
+
+/// The coordinates axis by axis and leaf by leaf: leaf `l` owns `slots` entries of each column
+/// (its points, then NaN, which no comparison accepts), so that its distances can be computed
+/// in whole blocks of [`BLOCK`].
+fn columns<const D: usize>(points: &[[f64; D]], leaves: &[Node<D>], slots: usize) -> Vec<f64> {
+    let stride = leaves.len() * slots;
+    let mut cols = vec![f64::NAN; D * stride];
+    cols.par_chunks_mut(slots).enumerate().for_each(|(c, chunk)| {
+        let (a, leaf) = (c / leaves.len(), &leaves[c % leaves.len()]);
+        for (v, p) in chunk.iter_mut().zip(&points[leaf.start as usize..leaf.end as usize]) {
+            *v = p[a];
+        }
+    });
+    cols
 }
 
 /// Bounding box of some points (inverted, +inf..-inf, when there are none).

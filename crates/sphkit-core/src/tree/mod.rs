@@ -3,6 +3,8 @@
 //! Memory layout (structure of arrays, everything in *tree order*):
 //! ```text
 //! points: [x_0 x_1 ... x_{n-1}]   coordinates, sorted so that every node owns a contiguous range
+//! cols:   the same, axis by axis and leaf by leaf, each leaf padded to `slots` entries with
+//!         NaN (for distances to whole blocks of points at once)
 //! perm:   [p_0 p_1 ... p_{n-1}]   tree position -> caller's index
 //! nodes:  heap layout, node k has children 2k+1 and 2k+2; the leaves are the last level
 //!         each node: bounding box [lo, hi] of its points and its range start..end
@@ -15,6 +17,7 @@ mod ball;
 mod build;
 mod group;
 mod knn;
+mod knn_group;
 
 #[cfg(test)]
 mod tests;
@@ -24,6 +27,9 @@ pub use knn::KnnSearch;
 
 use crate::error::{Result, SphError};
 use crate::space::{check_finite, Periodic};
+
+/// Points per block of distances computed at once.
+pub(crate) const BLOCK: usize = 8;
 
 /// Default number of points per leaf.
 pub const DEFAULT_LEAFSIZE: usize = 16;
@@ -45,6 +51,10 @@ pub struct Node<const D: usize> {
 #[derive(Debug, Clone)]
 pub struct KdTree<const D: usize> {
     pub(crate) points: Vec<[f64; D]>,
+    /// `cols[a * n_leaves * slots + l * slots + t]` = coordinate `a` of leaf `l`'s point `t`.
+    pub(crate) cols: Vec<f64>,
+    /// Entries per leaf in `cols`, a multiple of [`BLOCK`].
+    pub(crate) slots: usize,
     pub(crate) perm: Vec<u32>,
     pub(crate) nodes: Vec<Node<D>>,
     pub(crate) first_leaf: usize,

@@ -1,0 +1,261 @@
+//! k nearest neighbours of all the tree's own points, a leaf at a time (the group search of
+//! Gadget-like codes, Springel 2005, MNRAS 364, 1105, sec. 4; here for kNN).
+//!
+//! For each leaf: its points' k-th neighbour distance is estimated from the density of a
+//! nearby node, one tree walk collects the leaves within `reach` (that estimate, enlarged) of
+//! the leaf's box, and each point then scans only those leaves:
+//! 1. with a guess, `GUESS` times the k-th distance of the nearest point of the leaf already
+//!    done (a ball holding at least k points holds the k nearest and all their ties);
+//! 2. failing that, with the whole reach;
+//! 3. failing that too (the estimate was too small), by a search of the whole tree, after which
+//!    the reach grows for the rest of the leaf.
+//!
+//! The answer is exact at every step, so it does not depend on the estimates, on the order of
+//! the leaves or on the threads. Distances to the candidate leaves' boxes and to their points are
+//! computed for blocks at once, from coordinates stored axis by axis, so that they vectorise;
+//! they round exactly as the one-point distances do.
+
+use super::{with_metric, KdTree, KnnSearch, BLOCK};
+use crate::space::Metric;
+use rayon::prelude::*;
+
+/// The guessed k-th distance of a point of a leaf: this times that of the nearest point done.
+const GUESS: f64 = 1.1;
+/// A leaf's search reaches this times its estimated k-th neighbour distance.
+const REACH: f64 = 1.25;
+
+/// Per-thread state of the grouped search.
+struct Group<const D: usize> {
+    search: KnnSearch<D>,
+    stack: Vec<usize>,
+    /// Candidate leaves: their numbers (0 = the first leaf), first points and boxes.
+    leaf: Vec<u32>,
+    start: Vec<u32>,
+    lo: [Vec<f64>; D],
+    hi: [Vec<f64>; D],
+    /// Squared distance from the current point to each candidate leaf's box.
+    box_d2: Vec<f64>,
+    /// Candidate leaves near the current point.
+    near: Vec<u32>,
+    /// Candidate slots: every point of the candidate leaves, plus one block.
+    cand: Vec<(f64, u32)>,
+}
+
+impl<const D: usize> Group<D> {
+    fn new(k: usize, sorted: bool) -> Self {
+        let mut search = KnnSearch::new(k);
+        search.sorted = sorted;
+        Group {
+            search,
+            stack: Vec::with_capacity(64),
+            leaf: Vec::new(),
+            start: Vec::new(),
+            lo: std::array::from_fn(|_| Vec::new()),
+            hi: std::array::from_fn(|_| Vec::new()),
+            box_d2: Vec::new(),
+            near: Vec::new(),
+            cand: Vec::new(),
+        }
+    }
+}
+
+impl<const D: usize> KdTree<D> {
+    /// For every own point `i` (tree position), in parallel and in tree order, call
+    /// `f(i, neighbours)` with its `k` nearest `(squared distance, tree position)`, nearest
+    /// first, ties by caller index. `k` must be in `1..=n` (see [`KdTree::check_k`]).
+    pub fn knn_each_own(&self, k: usize, f: impl Fn(usize, &[(f64, u32)]) + Sync) {
+        self.knn_each_own_with(k, true, f)
+    }
+
+    /// As [`KdTree::knn_each_own`], but each row in no particular order except that its last
+    /// entry is the k-th nearest (cheaper, for sums over the neighbours).
+    pub fn knn_each_own_unsorted(&self, k: usize, f: impl Fn(usize, &[(f64, u32)]) + Sync) {
+        self.knn_each_own_with(k, false, f)
+    }
+
+    fn knn_each_own_with(&self, k: usize, sorted: bool, f: impl Fn(usize, &[(f64, u32)]) + Sync) {
+        with_metric!(self, metric => {
+            (self.first_leaf..self.nodes.len()).into_par_iter().with_min_len(8).for_each_init(
+                || Group::new(k, sorted),
+                |g, leaf| self.knn_leaf(metric, leaf, g, &f),
+            )
+        });
+    }
+
+    /// The kNN of every point of one leaf (see the module's documentation).
+    fn knn_leaf<M: Metric<D>>(
+        &self,
+        metric: M,
+        leaf: usize,
+        g: &mut Group<D>,
+        f: &impl Fn(usize, &[(f64, u32)]),
+    ) {
+        let nd = self.nodes[leaf];
+        let (start, end) = (nd.start as usize, nd.end as usize);
+        if start == end {
+            return;
+        }
+        let k = g.search.k;
+        g.search.prev = None;
+        let mut reach = match self.reach_estimate(leaf, k) {
+            Some(r) => r,
+            None => {
+                // no volume to estimate a density from (duplicates, points on a plane): one
+                // exact search sets the scale
+                self.search(metric, &self.points[start], &mut g.search);
+                g.search.buf[k - 1].0.sqrt() * REACH
+            }
+        };
+        self.collect_leaves(metric, leaf, reach, g);
+        // (point, k-th distance) of the leaf's points done so far
+        let mut done: [([f64; D], f64); 64] = [([0.0; D], 0.0); 64];
+        let mut n_done = 0;
+        for i in start..end {
+            let x = &self.points[i];
+            let mut guess = reach;
+            let mut near2 = f64::INFINITY;
+            for (q, dk) in &done[..n_done] {
+                let d2 = metric.dist2(x, q);
+                if d2 < near2 {
+                    (near2, guess) = (d2, (dk * GUESS).min(reach));
+                }
+            }
+            self.box_distances(metric, x, g);
+            let mut len = 0;
+            if guess < reach {
+                len = self.scan(metric, x, g, guess * guess);
+            }
+            if len < k {
+                len = self.scan(metric, x, g, reach * reach);
+            }
+            let s = &mut g.search;
+            if len >= k {
+                s.buf.clear();
+                s.buf.extend_from_slice(&g.cand[..len]);
+                self.finish(&mut s.buf, k, s.sorted);
+            } else {
+                // fewer than k points within the reach: search the tree for this one, and
+                // widen the reach for the rest of the leaf
+                self.search(metric, x, s);
+                reach = reach.max(s.buf[k - 1].0.sqrt() * REACH);
+                self.collect_leaves(metric, leaf, reach, g);
+            }
+            let s = &mut g.search;
+            let dk = s.buf[k - 1].0.sqrt();
+            s.prev = Some((*x, dk));
+            if n_done < done.len() {
+                done[n_done] = (*x, dk);
+                n_done += 1;
+            }
+            f(i, &s.buf);
+        }
+    }
+
+    /// An estimate of the k-th neighbour distance in leaf `leaf`, enlarged by [`REACH`]: from
+    /// the mean density of its smallest ancestor holding `4k` points (or the root),
+    /// `n / V_box = k / (V_D d_k^D)`. `None` when that box has no volume.
+    fn reach_estimate(&self, leaf: usize, k: usize) -> Option<f64> {
+        let mut node = leaf;
+        let count = |nd: &super::Node<D>| (nd.end - nd.start) as f64;
+        while node > 0 && count(&self.nodes[node]) < (4 * k) as f64 {
+            node = (node - 1) / 2;
+        }
+        let nd = &self.nodes[node];
+        let volume: f64 = (0..D).map(|a| nd.hi[a] - nd.lo[a]).product();
+        let unit_ball = [2.0, std::f64::consts::PI, 4.0 / 3.0 * std::f64::consts::PI][D - 1];
+        let dk = (k as f64 * volume / (count(nd) * unit_ball)).powf(1.0 / D as f64);
+        (dk > 0.0 && dk.is_finite()).then_some(dk * REACH)
+    }
+
+    /// The leaves within `reach` of leaf `leaf`'s box, into `g`.
+    fn collect_leaves<M: Metric<D>>(&self, metric: M, leaf: usize, reach: f64, g: &mut Group<D>) {
+        let nd = &self.nodes[leaf];
+        // a hair wider than the reach, so that rounding cannot drop a leaf at the edge
+        let r2 = (reach * (1.0 + 1e-9)) * (reach * (1.0 + 1e-9));
+        g.leaf.clear();
+        g.start.clear();
+        for a in 0..D {
+            g.lo[a].clear();
+            g.hi[a].clear();
+        }
+        g.stack.clear();
+        g.stack.push(0);
+        while let Some(node) = g.stack.pop() {
+            let b = &self.nodes[node];
+            if metric.box_box_dist2((&nd.lo, &nd.hi), (&b.lo, &b.hi)) > r2 {
+                continue;
+            }
+            if self.is_leaf(node) {
+                g.leaf.push((node - self.first_leaf) as u32);
+                g.start.push(b.start);
+                for a in 0..D {
+                    g.lo[a].push(b.lo[a]);
+                    g.hi[a].push(b.hi[a]);
+                }
+            } else {
+                g.stack.push(2 * node + 2);
+                g.stack.push(2 * node + 1);
+            }
+        }
+        g.box_d2.resize(g.start.len(), 0.0);
+        g.near.resize(g.start.len(), 0);
+        let slots = g.start.len() * self.slots;
+        if g.cand.len() < slots {
+            g.cand.resize(slots, (0.0, 0));
+        }
+    }
+
+    /// Squared distance from `x` to every candidate leaf's box, into `g.box_d2` (vectorised).
+    #[inline(always)]
+    fn box_distances<M: Metric<D>>(&self, metric: M, x: &[f64; D], g: &mut Group<D>) {
+        let n = g.start.len();
+        let out = &mut g.box_d2[..n];
+        out.fill(0.0);
+        for a in 0..D {
+            let (lo, hi) = (&g.lo[a][..n], &g.hi[a][..n]);
+            for l in 0..n {
+                let d = metric.gap(a, x[a], lo[l], hi[l]);
+                out[l] += d * d;
+            }
+        }
+    }
+
+    /// Every point of the candidate leaves within `r2` of `x`, into `g.cand`; returns how many.
+    /// The leaves whose boxes lie within `r2` are listed first; their distances are computed a
+    /// block at a time, and every one is written while the length advances only for those
+    /// inside: no branch depends on the data.
+    #[inline(always)]
+    fn scan<M: Metric<D>>(&self, metric: M, x: &[f64; D], g: &mut Group<D>, r2: f64) -> usize {
+        let stride = (self.nodes.len() - self.first_leaf) * self.slots;
+        let cols: [&[f64]; D] = std::array::from_fn(|a| &self.cols[a * stride..(a + 1) * stride]);
+        let n_leaves = g.start.len();
+        let near = &mut g.near[..n_leaves];
+        let mut n_near = 0;
+        for l in 0..n_leaves {
+            near[n_near] = l as u32;
+            n_near += (g.box_d2[l] <= r2) as usize;
+        }
+        let cand = &mut g.cand[..];
+        let mut len = 0;
+        for &l in &near[..n_near] {
+            let (first, start) = (g.leaf[l as usize] as usize * self.slots, g.start[l as usize]);
+            for b in (0..self.slots).step_by(BLOCK) {
+                let mut d2 = [0.0f64; BLOCK];
+                for a in 0..D {
+                    let col = &cols[a][first + b..first + b + BLOCK];
+                    for t in 0..BLOCK {
+                        let d = metric.sep(a, x[a], col[t]);
+                        d2[t] += d * d;
+                    }
+                }
+                assert!(len + BLOCK <= cand.len());
+                for t in 0..BLOCK {
+                    // SAFETY: len + t < len + BLOCK <= cand.len(), checked above
+                    unsafe { *cand.get_unchecked_mut(len) = (d2[t], start + (b + t) as u32) };
+                    len += (d2[t] <= r2) as usize;
+                }
+            }
+        }
+        len
+    }
+}
