@@ -77,12 +77,43 @@ impl<const D: usize> KdTree<D> {
         with_metric!(self, metric => {
             (self.first_leaf..self.nodes.len()).into_par_iter().with_min_len(8).for_each_init(
                 || Group::new(k, sorted),
-                |g, leaf| self.knn_leaf(metric, leaf, g, &f),
+                |g, leaf| self.knn_leaf_dispatch(metric, leaf, g, &f),
             )
         });
     }
 
+    /// [`KdTree::knn_leaf`], compiled for AVX2 as well where the CPU has it (the same
+    /// operations in wider registers: the results are bit for bit the same).
+    #[inline(always)]
+    fn knn_leaf_dispatch<M: Metric<D>>(
+        &self,
+        metric: M,
+        leaf: usize,
+        g: &mut Group<D>,
+        f: &impl Fn(usize, &[(f64, u32)]),
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2.
+            return unsafe { self.knn_leaf_avx2(metric, leaf, g, f) };
+        }
+        self.knn_leaf(metric, leaf, g, f)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn knn_leaf_avx2<M: Metric<D>>(
+        &self,
+        metric: M,
+        leaf: usize,
+        g: &mut Group<D>,
+        f: &impl Fn(usize, &[(f64, u32)]),
+    ) {
+        self.knn_leaf(metric, leaf, g, f)
+    }
+
     /// The kNN of every point of one leaf (see the module's documentation).
+    #[inline(always)]
     fn knn_leaf<M: Metric<D>>(
         &self,
         metric: M,
