@@ -185,7 +185,7 @@ impl<const D: usize> KdTree<D> {
     /// An estimate of the k-th neighbour distance in leaf `leaf`, enlarged by [`REACH`]: from
     /// the mean density of its smallest ancestor holding `4k` points (or the root),
     /// `n / V_box = k / (V_D d_k^D)`. `None` when that box has no volume.
-    fn reach_estimate(&self, leaf: usize, k: usize) -> Option<f64> {
+    pub(super) fn reach_estimate(&self, leaf: usize, k: usize) -> Option<f64> {
         let mut node = leaf;
         let count = |nd: &super::Node<D>| (nd.end - nd.start) as f64;
         while node > 0 && count(&self.nodes[node]) < (4 * k) as f64 {

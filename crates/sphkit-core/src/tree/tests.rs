@@ -173,3 +173,74 @@ fn thread_count_does_not_change_results() {
     };
     assert_eq!(run(1), run(4));
 }
+
+/// `n` points uniform in `[lo, lo + side)^3` from a xorshift generator.
+fn cube(n: usize, lo: f64, side: f64, seed: u64) -> Vec<[f64; 3]> {
+    let mut s = seed;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        lo + side * ((s >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    (0..n).map(|_| [next(), next(), next()]).collect()
+}
+
+#[test]
+fn grouped_search_is_exact_where_the_density_estimate_fails() {
+    // a dense clump inside a sparse cloud: leaves of the cloud whose ancestors hold the clump
+    // estimate far too small a k-th distance, so the search must fall back to a tree search
+    let mut pts = cube(300, 0.5, 1e-3, 7);
+    pts.extend(cube(80, 0.0, 1.0, 11));
+    let (k, leafsize) = (32, 4);
+    let tree = KdTree::new(&pts, None, leafsize).unwrap();
+    let underestimated = (tree.first_leaf..tree.nodes.len()).any(|leaf| {
+        let nd = tree.nodes[leaf];
+        let reach = tree.reach_estimate(leaf, k).unwrap_or(f64::INFINITY);
+        (nd.start..nd.end).any(|i| {
+            let x = tree.points[i as usize];
+            brute_knn(Open, &tree.points, &x, k)[k - 1].0 > reach
+        })
+    });
+    assert!(underestimated, "the case should defeat the estimate somewhere");
+    check_knn(&pts, None, k, leafsize);
+    check_knn(&pts, Some([1.0; 3]), k, leafsize);
+}
+
+#[test]
+fn grouped_search_is_exact_for_points_without_volume() {
+    // all on one plane: no box has a volume to estimate a density from
+    let pts: Vec<[f64; 3]> =
+        cube(400, 0.0, 1.0, 5).into_iter().map(|p| [p[0], p[1], 0.5]).collect();
+    let tree = KdTree::new(&pts, None, 8).unwrap();
+    assert!(tree.reach_estimate(tree.first_leaf, 16).is_none());
+    check_knn(&pts, None, 16, 8);
+    // and all in one place
+    check_knn(&vec![[0.25, 0.5, 0.75]; 40], None, 7, 4);
+}
+
+#[test]
+fn unsorted_rows_hold_the_same_neighbours_with_the_kth_last() {
+    let pts = cube(3000, 0.0, 1.0, 3);
+    let tree = KdTree::new(&pts, Some([1.0; 3]), 16).unwrap();
+    let k = 32;
+    let rows = |sorted: bool| {
+        let out = std::sync::Mutex::new(vec![Vec::new(); pts.len()]);
+        let f = |i: usize, row: &[(f64, u32)]| out.lock().unwrap()[i] = row.to_vec();
+        if sorted {
+            tree.knn_each_own(k, f);
+        } else {
+            tree.knn_each_own_unsorted(k, f);
+        }
+        out.into_inner().unwrap()
+    };
+    let (sorted, unsorted) = (rows(true), rows(false));
+    for (s, mut u) in sorted.into_iter().zip(unsorted) {
+        assert_eq!(u.len(), k);
+        assert_eq!(u[k - 1].0, s[k - 1].0);
+        u.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut s = s;
+        s.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        assert_eq!(u, s);
+    }
+}
