@@ -8,11 +8,10 @@
 //! Ties are ordered by the caller's index: the result equals a brute-force sort of all points by
 //! (distance, index), whatever the tree's shape or the thread count.
 
-use super::{with_metric, KdTree, Queries};
+use super::{KdTree, Queries};
 use crate::error::{Result, SphError};
 use crate::parallel::SharedMut;
 use crate::space::Metric;
-use rayon::prelude::*;
 use std::cmp::Ordering;
 
 /// Per-thread state of kNN searches.
@@ -69,32 +68,25 @@ impl<const D: usize> KdTree<D> {
                 irow[c] = self.perm[j as usize] as i64;
             }
         };
+        let (dptr, iptr) = (SharedMut(dist.as_mut_ptr()), SharedMut(index.as_mut_ptr()));
+        // SAFETY: each row r < m is written by exactly one query (r is a tree position mapped
+        // through the permutation, or a query number), inside the m * k slices checked above.
+        let row = |r: usize| unsafe {
+            (
+                std::slice::from_raw_parts_mut(dptr.get().add(r * k), k),
+                std::slice::from_raw_parts_mut(iptr.get().add(r * k), k),
+            )
+        };
         match queries {
-            Queries::Own => {
-                let (dptr, iptr) = (SharedMut(dist.as_mut_ptr()), SharedMut(index.as_mut_ptr()));
-                self.knn_each_own(k, |i, row| {
-                    let r = self.perm[i] as usize;
-                    // SAFETY: perm is a permutation, so each row r is written by exactly one
-                    // query, and rows lie inside the m * k slices checked above.
-                    let (drow, irow) = unsafe {
-                        (
-                            std::slice::from_raw_parts_mut(dptr.get().add(r * k), k),
-                            std::slice::from_raw_parts_mut(iptr.get().add(r * k), k),
-                        )
-                    };
-                    write_row(row, drow, irow);
-                });
-            }
+            Queries::Own => self.knn_each_own(k, |i, nb| {
+                let (drow, irow) = row(self.perm[i] as usize);
+                write_row(nb, drow, irow);
+            }),
             Queries::Points(q) => {
                 let q = self.prepare_queries(q)?;
-                with_metric!(self, metric => {
-                    dist.par_chunks_mut(k).zip(index.par_chunks_mut(k)).zip(q.par_iter()).for_each_init(
-                        || KnnSearch::new(k),
-                        |s, ((drow, irow), x)| {
-                            self.search(metric, x, s);
-                            write_row(&s.buf, drow, irow);
-                        },
-                    )
+                self.knn_each_query(&q, k, |i, nb| {
+                    let (drow, irow) = row(i);
+                    write_row(nb, drow, irow);
                 });
             }
         }

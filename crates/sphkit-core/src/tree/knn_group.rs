@@ -24,6 +24,42 @@ const GUESS: f64 = 1.1;
 /// A leaf's search reaches this times its estimated k-th neighbour distance.
 const REACH: f64 = 1.25;
 
+/// Most query points searched together.
+const BATCH: usize = 32;
+/// A batch whose reach would grow beyond this times its estimate is searched point by point.
+const WIDEST: f64 = 4.0;
+/// So is a batch whose box is wider than this times its reach.
+const SPREAD: f64 = 2.0;
+/// And one with more candidate leaves than this.
+const MAX_LEAVES: usize = 192;
+
+/// Where a batch's results go: tree positions from a first one, or a list of query numbers.
+enum Ids<'a> {
+    From(usize),
+    List(&'a [u32]),
+}
+
+impl Ids<'_> {
+    #[inline(always)]
+    fn get(&self, t: usize) -> usize {
+        match self {
+            Ids::From(first) => first + t,
+            Ids::List(ids) => ids[t] as usize,
+        }
+    }
+}
+
+/// Points searched together: a leaf's own points, or query points that fall in one leaf.
+struct Batch<'a, const D: usize> {
+    /// The leaf (node number) whose neighbourhood sets the density estimate.
+    leaf: usize,
+    /// Bounding box of the points.
+    lo: [f64; D],
+    hi: [f64; D],
+    points: &'a [[f64; D]],
+    ids: Ids<'a>,
+}
+
 /// Per-thread state of the grouped search.
 struct Group<const D: usize> {
     search: KnnSearch<D>,
@@ -77,108 +113,207 @@ impl<const D: usize> KdTree<D> {
         with_metric!(self, metric => {
             (self.first_leaf..self.nodes.len()).into_par_iter().with_min_len(8).for_each_init(
                 || Group::new(k, sorted),
-                |g, leaf| self.knn_leaf_dispatch(metric, leaf, g, &f),
+                |g, leaf| {
+                    let nd = &self.nodes[leaf];
+                    let (start, end) = (nd.start as usize, nd.end as usize);
+                    let batch = Batch {
+                        leaf,
+                        lo: nd.lo,
+                        hi: nd.hi,
+                        points: &self.points[start..end],
+                        ids: Ids::From(start),
+                    };
+                    self.knn_batch_dispatch(metric, &batch, g, &f)
+                },
             )
         });
     }
 
-    /// [`KdTree::knn_leaf`], compiled for AVX2 as well where the CPU has it (the same
+    /// For every query point `q` (already wrapped into a periodic box), in parallel, call
+    /// `f(q, neighbours)` with its `k` nearest `(squared distance, tree position)`, sorted as
+    /// [`KdTree::knn_each_own`] sorts them. The queries are put in order of the leaf they fall
+    /// in and searched in batches of up to [`BATCH`] from the same leaf.
+    pub fn knn_each_query(
+        &self,
+        queries: &[[f64; D]],
+        k: usize,
+        f: impl Fn(usize, &[(f64, u32)]) + Sync,
+    ) {
+        let n_leaves = self.nodes.len() - self.first_leaf;
+        let home: Vec<u32> = with_metric!(self, metric => {
+            queries.par_iter().map(|x| (self.home_leaf(metric, x) - self.first_leaf) as u32).collect()
+        });
+        // counting sort of the queries by leaf
+        let mut offsets = vec![0usize; n_leaves + 1];
+        for &l in &home {
+            offsets[l as usize + 1] += 1;
+        }
+        for l in 0..n_leaves {
+            offsets[l + 1] += offsets[l];
+        }
+        let mut order = vec![0u32; queries.len()];
+        let mut next = offsets.clone();
+        for (q, &l) in home.iter().enumerate() {
+            order[next[l as usize]] = q as u32;
+            next[l as usize] += 1;
+        }
+        let sorted: Vec<[f64; D]> = order.par_iter().map(|&q| queries[q as usize]).collect();
+        let offsets = &offsets;
+        let batches: Vec<(usize, usize, usize)> = (0..n_leaves)
+            .flat_map(|l| {
+                (offsets[l]..offsets[l + 1])
+                    .step_by(BATCH)
+                    .map(move |s| (l, s, (s + BATCH).min(offsets[l + 1])))
+            })
+            .collect();
+        with_metric!(self, metric => {
+            batches.par_iter().with_min_len(8).for_each_init(
+                || Group::new(k, true),
+                |g, &(l, s, e)| {
+                    let points = &sorted[s..e];
+                    let mut lo = points[0];
+                    let mut hi = points[0];
+                    for p in points {
+                        for a in 0..D {
+                            lo[a] = lo[a].min(p[a]);
+                            hi[a] = hi[a].max(p[a]);
+                        }
+                    }
+                    let batch =
+                        Batch { leaf: self.first_leaf + l, lo, hi, points, ids: Ids::List(&order[s..e]) };
+                    self.knn_batch_dispatch(metric, &batch, g, &f)
+                },
+            )
+        });
+    }
+
+    /// The leaf whose box `x` is nearest to, by a descent that takes the nearer child.
+    fn home_leaf<M: Metric<D>>(&self, metric: M, x: &[f64; D]) -> usize {
+        let mut node = 0;
+        while !self.is_leaf(node) {
+            let (l, r) = (2 * node + 1, 2 * node + 2);
+            let dl = metric.box_dist2(x, &self.nodes[l].lo, &self.nodes[l].hi);
+            let dr = metric.box_dist2(x, &self.nodes[r].lo, &self.nodes[r].hi);
+            node = if dl <= dr { l } else { r };
+        }
+        node
+    }
+
+    /// [`KdTree::knn_batch`], compiled for AVX2 as well where the CPU has it (the same
     /// operations in wider registers: the results are bit for bit the same).
     #[inline(always)]
-    fn knn_leaf_dispatch<M: Metric<D>>(
+    fn knn_batch_dispatch<M: Metric<D>>(
         &self,
         metric: M,
-        leaf: usize,
+        batch: &Batch<'_, D>,
         g: &mut Group<D>,
         f: &impl Fn(usize, &[(f64, u32)]),
     ) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2.
-            return unsafe { self.knn_leaf_avx2(metric, leaf, g, f) };
+            return unsafe { self.knn_batch_avx2(metric, batch, g, f) };
         }
-        self.knn_leaf(metric, leaf, g, f)
+        self.knn_batch(metric, batch, g, f)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn knn_leaf_avx2<M: Metric<D>>(
+    unsafe fn knn_batch_avx2<M: Metric<D>>(
         &self,
         metric: M,
-        leaf: usize,
+        batch: &Batch<'_, D>,
         g: &mut Group<D>,
         f: &impl Fn(usize, &[(f64, u32)]),
     ) {
-        self.knn_leaf(metric, leaf, g, f)
+        self.knn_batch(metric, batch, g, f)
     }
 
-    /// The kNN of every point of one leaf (see the module's documentation).
+    /// The kNN of every point of one batch (see the module's documentation).
     #[inline(always)]
-    fn knn_leaf<M: Metric<D>>(
+    fn knn_batch<M: Metric<D>>(
         &self,
         metric: M,
-        leaf: usize,
+        batch: &Batch<'_, D>,
         g: &mut Group<D>,
         f: &impl Fn(usize, &[(f64, u32)]),
     ) {
-        let nd = self.nodes[leaf];
-        let (start, end) = (nd.start as usize, nd.end as usize);
-        if start == end {
+        let Some(first) = batch.points.first() else {
             return;
-        }
+        };
         let k = g.search.k;
         g.search.prev = None;
-        let mut reach = match self.reach_estimate(leaf, k) {
+        let estimate = match self.reach_estimate(batch.leaf, k) {
             Some(r) => r,
             None => {
                 // no volume to estimate a density from (duplicates, points on a plane): one
                 // exact search sets the scale
-                self.search(metric, &self.points[start], &mut g.search);
+                self.search(metric, first, &mut g.search);
                 g.search.buf[k - 1].0.sqrt() * REACH
             }
         };
-        self.collect_leaves(metric, leaf, reach, g);
-        // (point, k-th distance) of the leaf's points done so far
-        let mut done: [([f64; D], f64); 64] = [([0.0; D], 0.0); 64];
+        let mut reach = estimate;
+        // a batch much wider than its points' neighbourhoods (a big sparse leaf) gains
+        // nothing from a common list: search point by point
+        let diameter2 = metric.box_box_dist2((&batch.lo, &batch.lo), (&batch.hi, &batch.hi));
+        let wide = diameter2 > (SPREAD * reach) * (SPREAD * reach);
+        if !wide {
+            self.collect_leaves(metric, batch, reach, g);
+        }
+        // (point, k-th distance) of the batch's points done so far
+        let mut done: [([f64; D], f64); BATCH] = [([0.0; D], 0.0); BATCH];
         let mut n_done = 0;
-        for i in start..end {
-            let x = &self.points[i];
-            let mut guess = reach;
-            let mut near2 = f64::INFINITY;
-            for (q, dk) in &done[..n_done] {
-                let d2 = metric.dist2(x, q);
-                if d2 < near2 {
-                    (near2, guess) = (d2, (dk * GUESS).min(reach));
-                }
-            }
-            self.box_distances(metric, x, g);
-            let mut len = 0;
-            if guess < reach {
-                len = self.scan(metric, x, g, guess * guess);
-            }
-            if len < k {
-                len = self.scan(metric, x, g, reach * reach);
-            }
+        // set when the batch's neighbourhood holds too many leaves (a big sparse leaf beside
+        // dense ones), or its reach would have to grow too far: search point by point
+        let mut alone = wide || g.start.len() > MAX_LEAVES;
+        for (t, x) in batch.points.iter().enumerate() {
             let s = &mut g.search;
-            if len >= k {
-                s.buf.clear();
-                s.buf.extend_from_slice(&g.cand[..len]);
-                self.finish(&mut s.buf, k, s.sorted);
-            } else {
-                // fewer than k points within the reach: search the tree for this one, and
-                // widen the reach for the rest of the leaf
+            if alone {
                 self.search(metric, x, s);
-                reach = reach.max(s.buf[k - 1].0.sqrt() * REACH);
-                self.collect_leaves(metric, leaf, reach, g);
+            } else {
+                let mut guess = reach;
+                let mut near2 = f64::INFINITY;
+                for (q, dk) in &done[..n_done] {
+                    let d2 = metric.dist2(x, q);
+                    if d2 < near2 {
+                        (near2, guess) = (d2, (dk * GUESS).min(reach));
+                    }
+                }
+                self.box_distances(metric, x, g);
+                let mut len = 0;
+                if guess < reach {
+                    len = self.scan(metric, x, g, guess * guess);
+                }
+                if len < k {
+                    len = self.scan(metric, x, g, reach * reach);
+                }
+                let s = &mut g.search;
+                if len >= k {
+                    s.buf.clear();
+                    s.buf.extend_from_slice(&g.cand[..len]);
+                    self.finish(&mut s.buf, k, s.sorted);
+                } else {
+                    // fewer than k points within the reach: search the tree for this one, and
+                    // widen the reach for the rest of the batch (unless that is far wider)
+                    self.search(metric, x, s);
+                    let wider = s.buf[k - 1].0.sqrt() * REACH;
+                    if wider > WIDEST * estimate || g.start.len() > MAX_LEAVES {
+                        alone = true;
+                    } else {
+                        reach = reach.max(wider);
+                        self.collect_leaves(metric, batch, reach, g);
+                        alone = g.start.len() > MAX_LEAVES;
+                    }
+                }
             }
             let s = &mut g.search;
             let dk = s.buf[k - 1].0.sqrt();
             s.prev = Some((*x, dk));
-            if n_done < done.len() {
+            if n_done < BATCH {
                 done[n_done] = (*x, dk);
                 n_done += 1;
             }
-            f(i, &s.buf);
+            f(batch.ids.get(t), &s.buf);
         }
     }
 
@@ -198,9 +333,14 @@ impl<const D: usize> KdTree<D> {
         (dk > 0.0 && dk.is_finite()).then_some(dk * REACH)
     }
 
-    /// The leaves within `reach` of leaf `leaf`'s box, into `g`.
-    fn collect_leaves<M: Metric<D>>(&self, metric: M, leaf: usize, reach: f64, g: &mut Group<D>) {
-        let nd = &self.nodes[leaf];
+    /// The leaves within `reach` of the batch's box, into `g`.
+    fn collect_leaves<M: Metric<D>>(
+        &self,
+        metric: M,
+        batch: &Batch<'_, D>,
+        reach: f64,
+        g: &mut Group<D>,
+    ) {
         // a hair wider than the reach, so that rounding cannot drop a leaf at the edge
         let r2 = (reach * (1.0 + 1e-9)) * (reach * (1.0 + 1e-9));
         g.leaf.clear();
@@ -213,7 +353,7 @@ impl<const D: usize> KdTree<D> {
         g.stack.push(0);
         while let Some(node) = g.stack.pop() {
             let b = &self.nodes[node];
-            if metric.box_box_dist2((&nd.lo, &nd.hi), (&b.lo, &b.hi)) > r2 {
+            if metric.box_box_dist2((&batch.lo, &batch.hi), (&b.lo, &b.hi)) > r2 {
                 continue;
             }
             if self.is_leaf(node) {

@@ -244,3 +244,32 @@ fn unsorted_rows_hold_the_same_neighbours_with_the_kth_last() {
         assert_eq!(u, s);
     }
 }
+
+#[test]
+fn arbitrary_queries_match_brute_force_near_and_far() {
+    // queries inside the cloud, on its points, far outside it, and many in one leaf
+    let pts = cube(2000, 0.0, 1.0, 13);
+    let mut queries = cube(500, -0.2, 1.4, 17);
+    queries.extend_from_slice(&pts[..50]);
+    queries.extend(cube(40, 5.0, 10.0, 19));
+    queries.extend(cube(300, 0.3, 1e-3, 23));
+    for boxsize in [None, Some([1.0; 3])] {
+        let tree = KdTree::new(&pts, boxsize, 16).unwrap();
+        let queries: Vec<[f64; 3]> = match boxsize {
+            Some(_) => tree.prepare_queries(&queries).unwrap(),
+            None => queries.clone(),
+        };
+        let k = 24;
+        let m = queries.len();
+        let (mut d, mut i) = (vec![0.0; m * k], vec![0i64; m * k]);
+        tree.knn(Queries::Points(&queries), k, &mut d, &mut i).unwrap();
+        for (q, x) in queries.iter().enumerate() {
+            let want = match boxsize {
+                Some(b) => brute_knn(Periodic::new(b).unwrap(), &pts, x, k),
+                None => brute_knn(Open, &pts, x, k),
+            };
+            let got: Vec<(f64, i64)> = (0..k).map(|c| (d[q * k + c], i[q * k + c])).collect();
+            assert_eq!(got, want, "query {q} at {x:?}");
+        }
+    }
+}
