@@ -93,6 +93,25 @@ impl<const D: usize> KdTree<D> {
                 radius[pos]
             }
         };
+        let push_row = |(counts, rows): &mut Rows,
+                        found: &mut dyn Iterator<Item = (usize, f64)>| {
+            let before = rows.len();
+            rows.extend(found.map(|(j, d2)| (self.perm[j], d2.sqrt())));
+            rows[before..].sort_unstable_by_key(|&(id, _)| id);
+            counts.push(rows.len() - before);
+        };
+        if own {
+            // a leaf at a time, with one walk per leaf (see `knn_group.rs`)
+            let chunks = self.within_each_own_leaf(
+                radius_of,
+                CHUNK / super::DEFAULT_LEAFSIZE,
+                || (Vec::with_capacity(CHUNK), Vec::new()),
+                |out: &mut Rows, _, found| {
+                    push_row(out, &mut found.iter().map(|&(d2, j)| (j as usize, d2)))
+                },
+            );
+            return Ok(assemble(&chunks, Some(&self.perm[..]), return_distance));
+        }
         let chunks: Vec<Rows> = with_metric!(self, metric => {
             (0..m.div_ceil(CHUNK))
                 .into_par_iter()

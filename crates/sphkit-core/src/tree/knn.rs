@@ -1,9 +1,12 @@
-//! k-nearest-neighbour queries: depth-first, nearer child first (Friedman, Bentley & Finkel
+//! k-nearest-neighbour queries of one point: depth-first, nearer child first (Friedman, Bentley & Finkel
 //! 1977), with a candidate buffer instead of a sorted list: points within the current bound are
 //! appended, and when the buffer holds `3k` of them a selection keeps the `k` nearest and
 //! tightens the bound. The search starts from the bound `d_k(prev) + |x - prev|` given by the
 //! previous query of the same thread (triangle inequality); queries in tree order are close, so
 //! this prunes from the first leaf on.
+//!
+//! Many queries at once (the tree's own points, or arbitrary ones) go through the batched search
+//! of `knn_group.rs`, which uses this one only where its estimates fail.
 //!
 //! Ties are ordered by the caller's index: the result equals a brute-force sort of all points by
 //! (distance, index), whatever the tree's shape or the thread count.

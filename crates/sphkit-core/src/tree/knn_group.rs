@@ -1,19 +1,23 @@
-//! k nearest neighbours of all the tree's own points, a leaf at a time (the group search of
-//! Gadget-like codes, Springel 2005, MNRAS 364, 1105, sec. 4; here for kNN).
+//! k nearest neighbours of many points at once, in batches (the group search of Gadget-like
+//! codes, Springel 2005, MNRAS 364, 1105, sec. 4; here for kNN). A batch is a leaf's own points,
+//! or up to [`BATCH`] query points that fall in the same leaf (queries are sorted by leaf first).
 //!
-//! For each leaf: its points' k-th neighbour distance is estimated from the density of a
-//! nearby node, one tree walk collects the leaves within `reach` (that estimate, enlarged) of
-//! the leaf's box, and each point then scans only those leaves:
-//! 1. with a guess, `GUESS` times the k-th distance of the nearest point of the leaf already
+//! For each batch: its points' k-th neighbour distance is estimated from the density of a node
+//! near its leaf, one tree walk collects the leaves within `reach` (that estimate, enlarged) of
+//! the batch's box, and each point then scans only those leaves:
+//! 1. with a guess, `GUESS` times the k-th distance of the nearest point of the batch already
 //!    done (a ball holding at least k points holds the k nearest and all their ties);
 //! 2. failing that, with the whole reach;
 //! 3. failing that too (the estimate was too small), by a search of the whole tree, after which
-//!    the reach grows for the rest of the leaf.
+//!    the reach grows for the rest of the batch.
 //!
+//! Batches much wider than their reach, with too many candidate leaves, or whose reach would
+//! have to grow too far, are searched point by point ([`KdTree::search`]).
 //! The answer is exact at every step, so it does not depend on the estimates, on the order of
-//! the leaves or on the threads. Distances to the candidate leaves' boxes and to their points are
-//! computed for blocks at once, from coordinates stored axis by axis, so that they vectorise;
-//! they round exactly as the one-point distances do.
+//! the batches or on the threads. Distances to the candidate leaves' boxes and to their points
+//! are computed for blocks at once, from coordinates stored axis by axis and leaf by leaf, so
+//! that they vectorise (an AVX2 build is chosen at run time where the CPU has it); they round
+//! exactly as the one-point distances do.
 
 use super::{with_metric, KdTree, KnnSearch, BLOCK};
 use crate::space::Metric;
@@ -428,5 +432,96 @@ impl<const D: usize> KdTree<D> {
             }
         }
         len
+    }
+
+    /// Radius queries of the tree's own points, a leaf at a time: for each leaf `l` (in tree
+    /// order, grouped in chunks), call `row(i, within)` for each of its points `i` with every
+    /// point within `radius(i)` of it, `(squared distance, tree position)` in no particular
+    /// order. One walk per leaf collects the leaves within the largest radius of its points.
+    pub(super) fn within_each_own_leaf<R: Send>(
+        &self,
+        radius: impl Fn(usize) -> f64 + Sync,
+        leaves_per_chunk: usize,
+        init: impl Fn() -> R + Sync,
+        row: impl Fn(&mut R, usize, &[(f64, u32)]) + Sync,
+    ) -> Vec<R> {
+        let n_leaves = self.nodes.len() - self.first_leaf;
+        with_metric!(self, metric => {
+            (0..n_leaves.div_ceil(leaves_per_chunk))
+                .into_par_iter()
+                .map_init(
+                    || Group::new(1, false),
+                    |g, c| {
+                        let mut out = init();
+                        let first = self.first_leaf + c * leaves_per_chunk;
+                        for leaf in first..(first + leaves_per_chunk).min(self.nodes.len()) {
+                            self.within_leaf_dispatch(metric, leaf, &radius, g, &mut |i, nb| {
+                                row(&mut out, i, nb)
+                            });
+                        }
+                        out
+                    },
+                )
+                .collect()
+        })
+    }
+
+    #[inline(always)]
+    fn within_leaf_dispatch<M: Metric<D>>(
+        &self,
+        metric: M,
+        leaf: usize,
+        radius: &impl Fn(usize) -> f64,
+        g: &mut Group<D>,
+        f: &mut impl FnMut(usize, &[(f64, u32)]),
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2.
+            return unsafe { self.within_leaf_avx2(metric, leaf, radius, g, f) };
+        }
+        self.within_leaf(metric, leaf, radius, g, f)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn within_leaf_avx2<M: Metric<D>>(
+        &self,
+        metric: M,
+        leaf: usize,
+        radius: &impl Fn(usize) -> f64,
+        g: &mut Group<D>,
+        f: &mut impl FnMut(usize, &[(f64, u32)]),
+    ) {
+        self.within_leaf(metric, leaf, radius, g, f)
+    }
+
+    /// The points within their radii of every point of one leaf.
+    #[inline(always)]
+    fn within_leaf<M: Metric<D>>(
+        &self,
+        metric: M,
+        leaf: usize,
+        radius: &impl Fn(usize) -> f64,
+        g: &mut Group<D>,
+        f: &mut impl FnMut(usize, &[(f64, u32)]),
+    ) {
+        let nd = &self.nodes[leaf];
+        let (start, end) = (nd.start as usize, nd.end as usize);
+        let reach = (start..end).map(radius).fold(0.0, f64::max);
+        let batch = Batch {
+            leaf,
+            lo: nd.lo,
+            hi: nd.hi,
+            points: &self.points[start..end],
+            ids: Ids::From(start),
+        };
+        self.collect_leaves(metric, &batch, reach, g);
+        for (t, x) in batch.points.iter().enumerate() {
+            let r = radius(start + t);
+            self.box_distances(metric, x, g);
+            let len = self.scan(metric, x, g, r * r);
+            f(start + t, &g.cand[..len]);
+        }
     }
 }

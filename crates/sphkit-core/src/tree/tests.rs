@@ -273,3 +273,33 @@ fn arbitrary_queries_match_brute_force_near_and_far() {
         }
     }
 }
+
+#[test]
+fn ball_with_one_radius_per_point_matches_brute_force() {
+    let mut pts = cube(1500, 0.0, 1.0, 29);
+    pts.extend(cube(200, 0.4, 1e-3, 31));
+    for boxsize in [None, Some([1.0; 3])] {
+        let tree = KdTree::new(&pts, boxsize, 16).unwrap();
+        let radius: Vec<f64> =
+            (0..pts.len()).map(|j| 0.02 + 0.1 * ((j as f64 * 0.37) % 1.0)).collect();
+        for queries in [Queries::Own, Queries::Points(&pts)] {
+            let nb = tree.query_radius(queries, &radius, true).unwrap();
+            for q in 0..pts.len() {
+                let d2 = |j: usize| match boxsize {
+                    Some(b) => Periodic::new(b).unwrap().dist2(&pts[q], &pts[j]),
+                    None => Open.dist2(&pts[q], &pts[j]),
+                };
+                let want: Vec<i64> = (0..pts.len())
+                    .filter(|&j| d2(j) <= radius[q] * radius[q])
+                    .map(|j| j as i64)
+                    .collect();
+                let (s, e) = (nb.offsets[q] as usize, nb.offsets[q + 1] as usize);
+                assert_eq!(nb.indices[s..e], want[..], "query {q}");
+                let dist = nb.distances.as_ref().unwrap();
+                for (c, &j) in want.iter().enumerate() {
+                    assert_eq!(dist[s + c], d2(j as usize).sqrt());
+                }
+            }
+        }
+    }
+}
