@@ -34,3 +34,22 @@ impl<T> SharedMut<T> {
         self.0
     }
 }
+
+/// Run `body` compiled for AVX2 as well, where the CPU has it: the same operations in wider
+/// registers (no fused multiply-add), so the results are bit for bit those of the plain build.
+/// `body` and what it calls must be `#[inline(always)]` to be compiled into the AVX2 copy.
+#[inline(always)]
+pub fn with_avx2<R>(body: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2.
+        return unsafe { avx2(body) };
+    }
+    body()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn avx2<R>(body: impl FnOnce() -> R) -> R {
+    body()
+}

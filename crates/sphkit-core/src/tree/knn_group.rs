@@ -20,6 +20,7 @@
 //! exactly as the one-point distances do.
 
 use super::{with_metric, KdTree, KnnSearch, BLOCK};
+use crate::parallel::with_avx2;
 use crate::space::Metric;
 use rayon::prelude::*;
 
@@ -127,7 +128,7 @@ impl<const D: usize> KdTree<D> {
                         points: &self.points[start..end],
                         ids: Ids::From(start),
                     };
-                    self.knn_batch_dispatch(metric, &batch, g, &f)
+                    with_avx2(#[inline(always)] || self.knn_batch(metric, &batch, g, &f))
                 },
             )
         });
@@ -185,7 +186,7 @@ impl<const D: usize> KdTree<D> {
                     }
                     let batch =
                         Batch { leaf: self.first_leaf + l, lo, hi, points, ids: Ids::List(&order[s..e]) };
-                    self.knn_batch_dispatch(metric, &batch, g, &f)
+                    with_avx2(#[inline(always)] || self.knn_batch(metric, &batch, g, &f))
                 },
             )
         });
@@ -201,36 +202,6 @@ impl<const D: usize> KdTree<D> {
             node = if dl <= dr { l } else { r };
         }
         node
-    }
-
-    /// [`KdTree::knn_batch`], compiled for AVX2 as well where the CPU has it (the same
-    /// operations in wider registers: the results are bit for bit the same).
-    #[inline(always)]
-    fn knn_batch_dispatch<M: Metric<D>>(
-        &self,
-        metric: M,
-        batch: &Batch<'_, D>,
-        g: &mut Group<D>,
-        f: &impl Fn(usize, &[(f64, u32)]),
-    ) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2.
-            return unsafe { self.knn_batch_avx2(metric, batch, g, f) };
-        }
-        self.knn_batch(metric, batch, g, f)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn knn_batch_avx2<M: Metric<D>>(
-        &self,
-        metric: M,
-        batch: &Batch<'_, D>,
-        g: &mut Group<D>,
-        f: &impl Fn(usize, &[(f64, u32)]),
-    ) {
-        self.knn_batch(metric, batch, g, f)
     }
 
     /// The kNN of every point of one batch (see the module's documentation).
@@ -455,45 +426,17 @@ impl<const D: usize> KdTree<D> {
                         let mut out = init();
                         let first = self.first_leaf + c * leaves_per_chunk;
                         for leaf in first..(first + leaves_per_chunk).min(self.nodes.len()) {
-                            self.within_leaf_dispatch(metric, leaf, &radius, g, &mut |i, nb| {
-                                row(&mut out, i, nb)
-                            });
+                            let mut f = |i, nb: &[(f64, u32)]| row(&mut out, i, nb);
+                            with_avx2(
+                                #[inline(always)]
+                                || self.within_leaf(metric, leaf, &radius, g, &mut f),
+                            );
                         }
                         out
                     },
                 )
                 .collect()
         })
-    }
-
-    #[inline(always)]
-    fn within_leaf_dispatch<M: Metric<D>>(
-        &self,
-        metric: M,
-        leaf: usize,
-        radius: &impl Fn(usize) -> f64,
-        g: &mut Group<D>,
-        f: &mut impl FnMut(usize, &[(f64, u32)]),
-    ) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2.
-            return unsafe { self.within_leaf_avx2(metric, leaf, radius, g, f) };
-        }
-        self.within_leaf(metric, leaf, radius, g, f)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn within_leaf_avx2<M: Metric<D>>(
-        &self,
-        metric: M,
-        leaf: usize,
-        radius: &impl Fn(usize) -> f64,
-        g: &mut Group<D>,
-        f: &mut impl FnMut(usize, &[(f64, u32)]),
-    ) {
-        self.within_leaf(metric, leaf, radius, g, f)
     }
 
     /// The points within their radii of every point of one leaf.
