@@ -1,6 +1,10 @@
 //! Smoothing lengths (k = 32) of N uniform or Plummer points, timed: a target for `perf`.
 //!
 //! `cargo run --profile profiling -p sphkit-core --example knn_profile -- [uniform|plummer] [N] [reps]`
+//!
+//! Each repetition builds a tree, computes h, then runs `sph::density` (build + h + rho).
+//! Environment: `LEAFSIZE` (default 16), `ONLY_H=1` (skip the density), `BUILD_REPS=r` (time
+//! only `r` tree builds). `RAYON_NUM_THREADS` picks the threads.
 
 use sphkit_core::tree::DEFAULT_LEAFSIZE;
 use sphkit_core::KdTree;
@@ -32,6 +36,15 @@ fn main() {
             }
         })
         .collect();
+    if let Ok(r) = std::env::var("BUILD_REPS") {
+        let t0 = Instant::now();
+        let r: usize = r.parse().unwrap();
+        for _ in 0..r {
+            std::hint::black_box(KdTree::new(&pts, None, DEFAULT_LEAFSIZE).unwrap());
+        }
+        println!("build {:.3} ms", t0.elapsed().as_secs_f64() * 1e3 / r as f64);
+        return;
+    }
     for _ in 0..reps {
         let t0 = Instant::now();
         let leafsize = std::env::var("LEAFSIZE").map_or(DEFAULT_LEAFSIZE, |v| v.parse().unwrap());

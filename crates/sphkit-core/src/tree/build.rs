@@ -41,7 +41,10 @@ fn partition<const D: usize>(records: &mut [([f64; D], u32)], levels: u32) {
     let (lo, hi) = bounds(records.iter().map(|r| &r.0));
     let axis = (0..D).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
     let mid = records.len() / 2;
-    records.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
+    // coordinates are finite (checked), so the plain comparison is a total order
+    records.select_nth_unstable_by(mid, |a, b| {
+        a.0[axis].partial_cmp(&b.0[axis]).unwrap_or(std::cmp::Ordering::Equal)
+    });
     let (left, right) = records.split_at_mut(mid);
     if left.len() + right.len() > PARALLEL_SPLIT {
         rayon::join(|| partition(left, levels - 1), || partition(right, levels - 1));
