@@ -2,9 +2,10 @@
 //! on neighbours gathered by one tree walk per leaf, then the velocity divergence and curl.
 
 use crate::kernel::Kernel;
+use crate::parallel::with_avx2;
 use crate::smoothing::{iterate_cached, solve_h, HRho, HRhoOptions, Scratch};
 use crate::space::Metric;
-use crate::tree::{with_metric, KdTree};
+use crate::tree::{with_metric, KdTree, NearScan};
 use rayon::prelude::*;
 
 /// Cache radius, in units of the previous support radius.
@@ -31,9 +32,9 @@ pub struct DensityOut {
 
 /// Per-thread buffers.
 #[derive(Default)]
-struct Buffers {
+struct Buffers<const D: usize> {
     stack: Vec<usize>,
-    leaves: Vec<usize>,
+    near: NearScan<D>,
     cache: Vec<(f64, f64)>,
     js: Vec<u32>,
     scratch: Scratch,
@@ -52,30 +53,20 @@ pub fn density_loop<K: Kernel, const D: usize>(
     let slices = tree.leaf_slices(&mut out);
     let pts = tree.points();
     with_metric!(tree, metric => {
-        slices.into_par_iter().enumerate().for_each_init(Buffers::default, |b, (li, outs)| {
+        slices.into_par_iter().enumerate().for_each_init(Buffers::default, |b, (li, outs)| with_avx2(#[inline(always)] || {
             let leaf = tree.first_leaf() + li;
             let nd = tree.nodes()[leaf];
             let range = nd.start as usize..nd.end as usize;
             let reach = range.clone().map(|i| CACHE_GROWTH * K::SUPPORT * h_prev[i]).fold(0.0, f64::max);
-            tree.near_leaves(metric, leaf, reach, None, &mut b.stack, &mut b.leaves);
+            tree.near_scan_collect(metric, leaf, reach, &mut b.near);
             for (o, i) in outs.iter_mut().zip(range) {
                 let x = &pts[i];
                 let radius = CACHE_GROWTH * K::SUPPORT * h_prev[i];
-                let r2max = radius * radius;
                 b.cache.clear();
                 b.js.clear();
-                for &l in &b.leaves {
-                    let lb = &tree.nodes()[l];
-                    if metric.box_dist2(x, &lb.lo, &lb.hi) > r2max {
-                        continue;
-                    }
-                    for j in lb.start as usize..lb.end as usize {
-                        let d2 = metric.dist2(x, &pts[j]);
-                        if d2 <= r2max {
-                            b.cache.push((d2.sqrt(), mass[j]));
-                            b.js.push(j as u32);
-                        }
-                    }
+                for &(d2, j) in tree.near_scan(metric, x, radius * radius, &mut b.near) {
+                    b.cache.push((d2.sqrt(), mass[j as usize]));
+                    b.js.push(j);
                 }
                 let hr = match iterate_cached::<K, D>(&b.cache, radius, mass[i], h_prev[i], opts) {
                     Ok(solution) => solution,
@@ -99,7 +90,7 @@ pub fn density_loop<K: Kernel, const D: usize>(
                     converged: hr.converged,
                 };
             }
-        })
+        }))
     });
     out
 }

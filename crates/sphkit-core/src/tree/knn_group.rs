@@ -65,6 +65,15 @@ struct Batch<'a, const D: usize> {
     ids: Ids<'a>,
 }
 
+/// Scratch of [`KdTree::near_scan`]: candidate leaves and points, per thread.
+pub struct NearScan<const D: usize>(Group<D>);
+
+impl<const D: usize> Default for NearScan<D> {
+    fn default() -> Self {
+        NearScan(Group::new(1, false))
+    }
+}
+
 /// Per-thread state of the grouped search.
 struct Group<const D: usize> {
     search: KnnSearch<D>,
@@ -466,5 +475,36 @@ impl<const D: usize> KdTree<D> {
             let len = self.scan(metric, x, g, r * r);
             f(start + t, &g.cand[..len]);
         }
+    }
+
+    /// Gather loops elsewhere (the hydro density loop): collect into `s` the leaves within
+    /// `reach` of leaf `leaf`'s box.
+    pub fn near_scan_collect<M: Metric<D>>(
+        &self,
+        metric: M,
+        leaf: usize,
+        reach: f64,
+        s: &mut NearScan<D>,
+    ) {
+        let nd = &self.nodes[leaf];
+        let batch = Batch { leaf, lo: nd.lo, hi: nd.hi, points: &[], ids: Ids::From(0) };
+        self.collect_leaves(metric, &batch, reach, &mut s.0);
+    }
+
+    /// The points of the leaves collected in `s` within `r2` of `x`: `(squared distance, tree
+    /// position)` in the order of the tree walk, then of the points in each leaf (the order a
+    /// walk visiting them one by one would give). Vectorised like the kNN scan; wrap the caller
+    /// in [`crate::parallel::with_avx2`] for the AVX2 build.
+    #[inline(always)]
+    pub fn near_scan<'s, M: Metric<D>>(
+        &self,
+        metric: M,
+        x: &[f64; D],
+        r2: f64,
+        s: &'s mut NearScan<D>,
+    ) -> &'s [(f64, u32)] {
+        self.box_distances(metric, x, &mut s.0);
+        let len = self.scan(metric, x, &mut s.0, r2);
+        &s.0.cand[..len]
     }
 }

@@ -24,6 +24,7 @@ mod tests;
 
 pub use ball::Neighbours;
 pub use knn::KnnSearch;
+pub use knn_group::NearScan;
 
 use crate::error::{Result, SphError};
 use crate::space::{check_finite, Periodic};
