@@ -2,6 +2,7 @@
 
 use super::{with_metric, KdTree, Queries};
 use crate::error::{Result, SphError};
+use crate::parallel::SharedMut;
 use crate::space::Metric;
 use rayon::prelude::*;
 
@@ -136,39 +137,47 @@ impl<const D: usize> KdTree<D> {
 }
 
 /// Concatenate chunk rows into CSR; `perm` (tree position -> caller row) reorders own queries.
+/// Row lengths first, then every chunk copies its rows to their places in parallel.
 fn assemble(chunks: &[Rows], perm: Option<&[u32]>, return_distance: bool) -> Neighbours {
-    let counts: Vec<usize> = chunks.iter().flat_map(|(c, _)| c.iter().copied()).collect();
-    let rows: Vec<&(u32, f64)> = chunks.iter().flat_map(|(_, r)| r.iter()).collect();
-    let m = counts.len();
-    // start of each computed row in `rows`
-    let mut start = Vec::with_capacity(m + 1);
-    start.push(0usize);
-    for c in &counts {
-        start.push(start.last().unwrap() + c);
+    let m: usize = chunks.iter().map(|(c, _)| c.len()).sum();
+    let out_row = |pos: usize| perm.map_or(pos, |p| p[pos] as usize);
+    // first computed row of each chunk
+    let mut first = Vec::with_capacity(chunks.len());
+    let mut pos = 0;
+    for (counts, _) in chunks {
+        first.push(pos);
+        pos += counts.len();
     }
-    // computed row -> output row
-    let order: Vec<usize> = match perm {
-        None => (0..m).collect(),
-        Some(p) => {
-            let mut inv = vec![0usize; m];
-            for (pos, &row) in p.iter().enumerate() {
-                inv[row as usize] = pos;
-            }
-            inv
+    let mut offsets = vec![0i64; m + 1];
+    for ((counts, _), &f) in chunks.iter().zip(&first) {
+        for (t, &c) in counts.iter().enumerate() {
+            offsets[out_row(f + t) + 1] = c as i64;
         }
-    };
-    let mut offsets = Vec::with_capacity(m + 1);
-    offsets.push(0i64);
-    let mut indices = Vec::with_capacity(rows.len());
-    let mut distances = return_distance.then(|| Vec::with_capacity(rows.len()));
-    for &pos in &order {
-        for &&(id, d) in &rows[start[pos]..start[pos + 1]] {
-            indices.push(id as i64);
-            if let Some(ds) = distances.as_mut() {
-                ds.push(d);
-            }
-        }
-        offsets.push(indices.len() as i64);
     }
+    for r in 0..m {
+        offsets[r + 1] += offsets[r];
+    }
+    let total = offsets[m] as usize;
+    let mut indices = vec![0i64; total];
+    let mut distances = return_distance.then(|| vec![0.0f64; total]);
+    let ip = SharedMut(indices.as_mut_ptr());
+    let dp = distances.as_mut().map(|d| SharedMut(d.as_mut_ptr()));
+    chunks.par_iter().zip(&first).for_each(|((counts, rows), &f)| {
+        let mut at = 0;
+        for (t, &c) in counts.iter().enumerate() {
+            let start = offsets[out_row(f + t)] as usize;
+            for (e, &(id, d)) in rows[at..at + c].iter().enumerate() {
+                // SAFETY: output row out_row(f + t) owns indices[start..start + c], and every
+                // output row comes from exactly one computed row (perm is a permutation).
+                unsafe {
+                    *ip.get().add(start + e) = id as i64;
+                    if let Some(dp) = &dp {
+                        *dp.get().add(start + e) = d;
+                    }
+                }
+            }
+            at += c;
+        }
+    });
     Neighbours { offsets, indices, distances }
 }
