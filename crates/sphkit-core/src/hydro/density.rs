@@ -58,7 +58,7 @@ pub fn density_loop<K: Kernel, const D: usize>(
             let nd = tree.nodes()[leaf];
             let range = nd.start as usize..nd.end as usize;
             let reach = range.clone().map(|i| CACHE_GROWTH * K::SUPPORT * h_prev[i]).fold(0.0, f64::max);
-            tree.near_scan_collect(metric, leaf, reach, &mut b.near);
+            tree.near_scan_collect(metric, leaf, reach, None, &mut b.near);
             for (o, i) in outs.iter_mut().zip(range) {
                 let x = &pts[i];
                 let radius = CACHE_GROWTH * K::SUPPORT * h_prev[i];

@@ -7,8 +7,9 @@
 use super::viscosity::{conduction_speed, viscous_pi};
 use super::HydroOptions;
 use crate::kernel::Kernel;
+use crate::parallel::with_avx2;
 use crate::space::Metric;
-use crate::tree::{with_metric, KdTree};
+use crate::tree::{with_metric, KdTree, NearScan};
 use rayon::prelude::*;
 
 /// Per-particle inputs of the force loop (tree order).
@@ -113,33 +114,25 @@ pub fn force_loop<K: Kernel, const D: usize>(
     let h = input.h;
     with_metric!(tree, metric => {
         slices.into_par_iter().enumerate().for_each_init(
-            || (Vec::new(), Vec::new()),
-            |(stack, leaves), (li, outs)| {
+            NearScan::default,
+            |near, (li, outs)| with_avx2(#[inline(always)] || {
                 let leaf = tree.first_leaf() + li;
                 let nd = tree.nodes()[leaf];
                 let range = nd.start as usize..nd.end as usize;
-                tree.near_leaves(metric, leaf, node_reach[leaf], Some(node_reach), stack, leaves);
+                tree.near_scan_collect(metric, leaf, node_reach[leaf], Some(node_reach), near);
                 for (o, i) in outs.iter_mut().zip(range) {
                     let x = &pts[i];
                     let hi = K::SUPPORT * h[i];
                     o.v_sig = input.sound[i];
-                    for &l in leaves.iter() {
-                        let lb = &tree.nodes()[l];
-                        let reach = hi.max(node_reach[l]);
-                        if metric.box_dist2(x, &lb.lo, &lb.hi) >= reach * reach {
-                            continue;
-                        }
-                        for j in lb.start as usize..lb.end as usize {
+                    tree.near_pairs(metric, x, hi, node_reach, near, |j, r2| {
+                        let hij = hi.max(K::SUPPORT * h[j]);
+                        if r2 < hij * hij && j != i && r2 > 0.0 {
                             let dx = metric.separation(x, &pts[j]);
-                            let r2: f64 = dx.iter().map(|a| a * a).sum();
-                            let hij = hi.max(K::SUPPORT * h[j]);
-                            if r2 < hij * hij && j != i && r2 > 0.0 {
-                                pair::<K, D>(input, opts, i, j, &dx, r2.sqrt(), o);
-                            }
+                            pair::<K, D>(input, opts, i, j, &dx, r2.sqrt(), o);
                         }
-                    }
+                    });
                 }
-            },
+            }),
         )
     });
     out

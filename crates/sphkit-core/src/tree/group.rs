@@ -1,8 +1,7 @@
-//! Grouped neighbour walks: one tree walk per leaf finds the leaves that can hold neighbours of
-//! any of its particles; each particle then scans only those (Gadget-style group search).
+//! Helpers of the per-leaf loops (the hydro loops): per-leaf slices of per-particle data and
+//! per-node largest radii. The walks themselves are in `knn_group.rs` (`near_scan_collect`).
 
 use super::KdTree;
-use crate::space::Metric;
 
 impl<const D: usize> KdTree<D> {
     /// Split a per-particle slice (tree order) into one sub-slice per leaf, in leaf order.
@@ -15,37 +14,6 @@ impl<const D: usize> KdTree<D> {
             data = tail;
         }
         out
-    }
-
-    /// Leaves whose boxes lie within `reach` of leaf `leaf`'s box, or within `node_reach[k]`
-    /// for a node k on the way (the largest interaction radius of the node's particles), so
-    /// that both gather (`r < h_i`) and scatter (`r < h_j`) neighbours are found.
-    pub fn near_leaves<M: Metric<D>>(
-        &self,
-        metric: M,
-        leaf: usize,
-        reach: f64,
-        node_reach: Option<&[f64]>,
-        stack: &mut Vec<usize>,
-        out: &mut Vec<usize>,
-    ) {
-        let me = &self.nodes[leaf];
-        out.clear();
-        stack.clear();
-        stack.push(0);
-        while let Some(node) = stack.pop() {
-            let b = &self.nodes[node];
-            let r = node_reach.map_or(reach, |nr| reach.max(nr[node]));
-            if metric.box_box_dist2((&me.lo, &me.hi), (&b.lo, &b.hi)) > r * r {
-                continue;
-            }
-            if self.is_leaf(node) {
-                out.push(node);
-            } else {
-                stack.push(2 * node + 2);
-                stack.push(2 * node + 1);
-            }
-        }
     }
 
     /// Per node, the largest of `radius` (per particle, tree order) over its particles.

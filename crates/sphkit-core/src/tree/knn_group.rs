@@ -325,8 +325,19 @@ impl<const D: usize> KdTree<D> {
         reach: f64,
         g: &mut Group<D>,
     ) {
-        // a hair wider than the reach, so that rounding cannot drop a leaf at the edge
-        let r2 = (reach * (1.0 + 1e-9)) * (reach * (1.0 + 1e-9));
+        self.collect_leaves_with(metric, batch, reach, None, g)
+    }
+
+    /// As [`KdTree::collect_leaves`], with the reach at each node raised to `node_reach[node]`
+    /// when given (the largest interaction radius of the node's points: scatter neighbours).
+    fn collect_leaves_with<M: Metric<D>>(
+        &self,
+        metric: M,
+        batch: &Batch<'_, D>,
+        reach: f64,
+        node_reach: Option<&[f64]>,
+        g: &mut Group<D>,
+    ) {
         g.leaf.clear();
         g.start.clear();
         for a in 0..D {
@@ -337,6 +348,9 @@ impl<const D: usize> KdTree<D> {
         g.stack.push(0);
         while let Some(node) = g.stack.pop() {
             let b = &self.nodes[node];
+            let r = node_reach.map_or(reach, |nr| reach.max(nr[node]));
+            // a hair wider than the reach, so that rounding cannot drop a leaf at the edge
+            let r2 = (r * (1.0 + 1e-9)) * (r * (1.0 + 1e-9));
             if metric.box_box_dist2((&batch.lo, &batch.hi), (&b.lo, &b.hi)) > r2 {
                 continue;
             }
@@ -477,18 +491,68 @@ impl<const D: usize> KdTree<D> {
         }
     }
 
-    /// Gather loops elsewhere (the hydro density loop): collect into `s` the leaves within
-    /// `reach` of leaf `leaf`'s box.
+    /// Gather loops elsewhere (the hydro loops): collect into `s` the leaves within `reach` of
+    /// leaf `leaf`'s box, or within `node_reach[node]` for a node on the way when given.
     pub fn near_scan_collect<M: Metric<D>>(
         &self,
         metric: M,
         leaf: usize,
         reach: f64,
+        node_reach: Option<&[f64]>,
         s: &mut NearScan<D>,
     ) {
         let nd = &self.nodes[leaf];
         let batch = Batch { leaf, lo: nd.lo, hi: nd.hi, points: &[], ids: Ids::From(0) };
-        self.collect_leaves(metric, &batch, reach, &mut s.0);
+        self.collect_leaves_with(metric, &batch, reach, node_reach, &mut s.0);
+    }
+
+    /// For the leaves collected in `s`: call `f(j, d2)` for every point `j` (tree position) of
+    /// each leaf `l` whose squared distance `d2` from `x` is below `reach(l)^2`, where
+    /// `reach(l) = max(r, node_reach[l])` (leaves whose boxes are that far are skipped), in the
+    /// order of the walk and of the points in each leaf. Distances are computed a block at a
+    /// time (vectorised); the callback decides on each pair.
+    #[inline(always)]
+    pub fn near_pairs<M: Metric<D>>(
+        &self,
+        metric: M,
+        x: &[f64; D],
+        r: f64,
+        node_reach: &[f64],
+        s: &mut NearScan<D>,
+        mut f: impl FnMut(usize, f64),
+    ) {
+        let g = &mut s.0;
+        self.box_distances(metric, x, g);
+        let stride = (self.nodes.len() - self.first_leaf) * self.slots;
+        let cols: [&[f64]; D] = std::array::from_fn(|a| &self.cols[a * stride..(a + 1) * stride]);
+        for l in 0..g.start.len() {
+            let leaf = g.leaf[l] as usize;
+            let reach = r.max(node_reach[self.first_leaf + leaf]);
+            let r2 = reach * reach;
+            if g.box_d2[l] >= r2 {
+                continue;
+            }
+            let (first, start) = (leaf * self.slots, g.start[l] as usize);
+            for b in (0..self.slots).step_by(BLOCK) {
+                let mut d2 = [0.0f64; BLOCK];
+                for a in 0..D {
+                    let col = &cols[a][first + b..first + b + BLOCK];
+                    for t in 0..BLOCK {
+                        let d = metric.sep(a, x[a], col[t]);
+                        d2[t] += d * d;
+                    }
+                }
+                let mut inside = 0u32;
+                for t in 0..BLOCK {
+                    inside |= ((d2[t] < r2) as u32) << t;
+                }
+                while inside != 0 {
+                    let t = inside.trailing_zeros() as usize;
+                    f(start + b + t, d2[t]);
+                    inside &= inside - 1;
+                }
+            }
+        }
     }
 
     /// The points of the leaves collected in `s` within `r2` of `x`: `(squared distance, tree
