@@ -1,6 +1,6 @@
 //! Radius (ball) queries: all points with `|x - y| <= r`, in compressed-row form.
 
-use super::{with_metric, KdTree, Queries};
+use super::{KdTree, Queries};
 use crate::error::{Result, SphError};
 use crate::parallel::SharedMut;
 use crate::space::Metric;
@@ -111,36 +111,26 @@ impl<const D: usize> KdTree<D> {
                     push_row(out, &mut found.iter().map(|&(d2, j)| (j as usize, d2)))
                 },
             );
-            return Ok(assemble(&chunks, Some(&self.perm[..]), return_distance));
+            return Ok(assemble(&chunks, &self.perm, return_distance));
         }
-        let chunks: Vec<Rows> = with_metric!(self, metric => {
-            (0..m.div_ceil(CHUNK))
-                .into_par_iter()
-                .map_init(Vec::new, |stack, c| {
-                    let mut counts = Vec::with_capacity(CHUNK);
-                    let mut rows = Vec::new();
-                    for pos in c * CHUNK..((c + 1) * CHUNK).min(m) {
-                        let r = radius_of(pos);
-                        let before = rows.len();
-                        self.for_each_within(metric, &pts[pos], r * r, stack, |j, d2| {
-                            rows.push((self.perm[j], d2.sqrt()));
-                        });
-                        rows[before..].sort_unstable_by_key(|&(id, _)| id);
-                        counts.push(rows.len() - before);
-                    }
-                    (counts, rows)
-                })
-                .collect()
-        });
-        Ok(assemble(&chunks, own.then_some(&self.perm[..]), return_distance))
+        let (chunks, order) = self.within_each_query(
+            pts,
+            radius_of,
+            || (Vec::new(), Vec::new()),
+            |out: &mut Rows, _, found| {
+                push_row(out, &mut found.iter().map(|&(d2, j)| (j as usize, d2)))
+            },
+        );
+        Ok(assemble(&chunks, &order, return_distance))
     }
 }
 
-/// Concatenate chunk rows into CSR; `perm` (tree position -> caller row) reorders own queries.
-/// Row lengths first, then every chunk copies its rows to their places in parallel.
-fn assemble(chunks: &[Rows], perm: Option<&[u32]>, return_distance: bool) -> Neighbours {
+/// Concatenate chunk rows into CSR; `perm` maps each computed row (tree position, or sorted
+/// query) to its output row (caller's point or query number). Row lengths first, then every
+/// chunk copies its rows to their places in parallel.
+fn assemble(chunks: &[Rows], perm: &[u32], return_distance: bool) -> Neighbours {
     let m: usize = chunks.iter().map(|(c, _)| c.len()).sum();
-    let out_row = |pos: usize| perm.map_or(pos, |p| p[pos] as usize);
+    let out_row = |pos: usize| perm[pos] as usize;
     // first computed row of each chunk
     let mut first = Vec::with_capacity(chunks.len());
     let mut pos = 0;

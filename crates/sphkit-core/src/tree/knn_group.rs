@@ -74,6 +74,14 @@ impl<const D: usize> Default for NearScan<D> {
     }
 }
 
+/// Query points sorted by leaf: `order[i]` is the query at sorted position `i`, `sorted[i]`
+/// its coordinates; `batches` are `(leaf number, start, end)` in sorted positions.
+struct QueryBatches<const D: usize> {
+    order: Vec<u32>,
+    sorted: Vec<[f64; D]>,
+    batches: Vec<(usize, usize, usize)>,
+}
+
 /// Per-thread state of the grouped search.
 struct Group<const D: usize> {
     search: KnnSearch<D>,
@@ -153,6 +161,20 @@ impl<const D: usize> KdTree<D> {
         k: usize,
         f: impl Fn(usize, &[(f64, u32)]) + Sync,
     ) {
+        let QueryBatches { order, sorted, batches } = self.query_batches(queries);
+        with_metric!(self, metric => {
+            batches.par_iter().with_min_len(8).for_each_init(
+                || Group::new(k, true),
+                |g, &(l, s, e)| {
+                    let batch = self.query_batch(l, &sorted[s..e], &order[s..e]);
+                    with_avx2(#[inline(always)] || self.knn_batch(metric, &batch, g, &f))
+                },
+            )
+        });
+    }
+
+    /// Query points sorted by the leaf they fall in, cut into batches of at most [`BATCH`].
+    fn query_batches(&self, queries: &[[f64; D]]) -> QueryBatches<D> {
         let n_leaves = self.nodes.len() - self.first_leaf;
         let home: Vec<u32> = with_metric!(self, metric => {
             queries.par_iter().map(|x| (self.home_leaf(metric, x) - self.first_leaf) as u32).collect()
@@ -173,32 +195,66 @@ impl<const D: usize> KdTree<D> {
         }
         let sorted: Vec<[f64; D]> = order.par_iter().map(|&q| queries[q as usize]).collect();
         let offsets = &offsets;
-        let batches: Vec<(usize, usize, usize)> = (0..n_leaves)
+        let batches = (0..n_leaves)
             .flat_map(|l| {
                 (offsets[l]..offsets[l + 1])
                     .step_by(BATCH)
                     .map(move |s| (l, s, (s + BATCH).min(offsets[l + 1])))
             })
             .collect();
-        with_metric!(self, metric => {
-            batches.par_iter().with_min_len(8).for_each_init(
-                || Group::new(k, true),
-                |g, &(l, s, e)| {
-                    let points = &sorted[s..e];
-                    let mut lo = points[0];
-                    let mut hi = points[0];
-                    for p in points {
-                        for a in 0..D {
-                            lo[a] = lo[a].min(p[a]);
-                            hi[a] = hi[a].max(p[a]);
+        QueryBatches { order, sorted, batches }
+    }
+
+    /// The batch of query `points` (numbers `ids`) that fall in leaf number `l`.
+    fn query_batch<'a>(&self, l: usize, points: &'a [[f64; D]], ids: &'a [u32]) -> Batch<'a, D> {
+        let mut lo = points[0];
+        let mut hi = points[0];
+        for p in points {
+            for a in 0..D {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        Batch { leaf: self.first_leaf + l, lo, hi, points, ids: Ids::List(ids) }
+    }
+
+    /// Radius queries of arbitrary points (already wrapped into a periodic box), in batches by
+    /// leaf: returns, in batch order, what `row(out, q, within)` made of each batch's queries
+    /// `q` with every tree point within `radius(q)`, and the order of the queries (computed row
+    /// -> query number).
+    pub(super) fn within_each_query<R: Send>(
+        &self,
+        queries: &[[f64; D]],
+        radius: impl Fn(usize) -> f64 + Sync,
+        init: impl Fn() -> R + Sync,
+        row: impl Fn(&mut R, usize, &[(f64, u32)]) + Sync,
+    ) -> (Vec<R>, Vec<u32>) {
+        let QueryBatches { order, sorted, batches } = self.query_batches(queries);
+        let out = with_metric!(self, metric => {
+            batches
+                .par_iter()
+                .map_init(
+                    || Group::new(1, false),
+                    |g, &(l, s, e)| {
+                        let mut out = init();
+                        let batch = self.query_batch(l, &sorted[s..e], &order[s..e]);
+                        let reach = (0..e - s).map(|t| radius(batch.ids.get(t))).fold(0.0, f64::max);
+                        self.collect_leaves(metric, &batch, reach, g);
+                        for (t, x) in batch.points.iter().enumerate() {
+                            let q = batch.ids.get(t);
+                            let r = radius(q);
+                            let len = with_avx2(#[inline(always)] || {
+                                self.box_distances(metric, x, g);
+                                self.scan(metric, x, g, r * r)
+                            });
+                            row(&mut out, q, &g.cand[..len]);
                         }
-                    }
-                    let batch =
-                        Batch { leaf: self.first_leaf + l, lo, hi, points, ids: Ids::List(&order[s..e]) };
-                    with_avx2(#[inline(always)] || self.knn_batch(metric, &batch, g, &f))
-                },
-            )
+                        out
+                    },
+                )
+                .collect()
         });
+        (out, order)
     }
 
     /// The leaf whose box `x` is nearest to, by a descent that takes the nearer child.

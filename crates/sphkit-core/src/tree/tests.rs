@@ -303,3 +303,34 @@ fn ball_with_one_radius_per_point_matches_brute_force() {
         }
     }
 }
+
+#[test]
+fn ball_of_arbitrary_queries_matches_brute_force() {
+    let pts = cube(1500, 0.0, 1.0, 37);
+    let mut queries = cube(400, -0.2, 1.4, 41);
+    queries.extend(cube(30, 5.0, 10.0, 43)); // far away: empty rows
+    queries.extend(cube(200, 0.6, 1e-3, 47)); // crowded in one leaf
+    for boxsize in [None, Some([1.0; 3])] {
+        let tree = KdTree::new(&pts, boxsize, 16).unwrap();
+        let queries: Vec<[f64; 3]> = match boxsize {
+            Some(_) => tree.prepare_queries(&queries).unwrap(),
+            None => queries.clone(),
+        };
+        let radius: Vec<f64> =
+            (0..queries.len()).map(|q| 0.01 + 0.12 * ((q as f64 * 0.61) % 1.0)).collect();
+        let nb = tree.query_radius(Queries::Points(&queries), &radius, false).unwrap();
+        assert!(nb.distances.is_none());
+        for (q, x) in queries.iter().enumerate() {
+            let d2 = |j: usize| match boxsize {
+                Some(b) => Periodic::new(b).unwrap().dist2(x, &pts[j]),
+                None => Open.dist2(x, &pts[j]),
+            };
+            let want: Vec<i64> = (0..pts.len())
+                .filter(|&j| d2(j) <= radius[q] * radius[q])
+                .map(|j| j as i64)
+                .collect();
+            let (s, e) = (nb.offsets[q] as usize, nb.offsets[q + 1] as usize);
+            assert_eq!(nb.indices[s..e], want[..], "query {q}");
+        }
+    }
+}
