@@ -136,15 +136,7 @@ impl<const D: usize> KdTree<D> {
             (self.first_leaf..self.nodes.len()).into_par_iter().with_min_len(8).for_each_init(
                 || Group::new(k, sorted),
                 |g, leaf| {
-                    let nd = &self.nodes[leaf];
-                    let (start, end) = (nd.start as usize, nd.end as usize);
-                    let batch = Batch {
-                        leaf,
-                        lo: nd.lo,
-                        hi: nd.hi,
-                        points: &self.points[start..end],
-                        ids: Ids::From(start),
-                    };
+                    let batch = self.leaf_batch(leaf);
                     with_avx2(#[inline(always)] || self.knn_batch(metric, &batch, g, &f))
                 },
             )
@@ -171,6 +163,19 @@ impl<const D: usize> KdTree<D> {
                 },
             )
         });
+    }
+
+    /// The batch of a leaf's own points.
+    fn leaf_batch(&self, leaf: usize) -> Batch<'_, D> {
+        let nd = &self.nodes[leaf];
+        let (start, end) = (nd.start as usize, nd.end as usize);
+        Batch {
+            leaf,
+            lo: nd.lo,
+            hi: nd.hi,
+            points: &self.points[start..end],
+            ids: Ids::From(start),
+        }
     }
 
     /// Query points sorted by the leaf they fall in, cut into batches of at most [`BATCH`].
@@ -465,14 +470,7 @@ impl<const D: usize> KdTree<D> {
         for &l in &near[..n_near] {
             let (first, start) = (g.leaf[l as usize] as usize * self.slots, g.start[l as usize]);
             for b in (0..self.slots).step_by(BLOCK) {
-                let mut d2 = [0.0f64; BLOCK];
-                for a in 0..D {
-                    let col = &cols[a][first + b..first + b + BLOCK];
-                    for t in 0..BLOCK {
-                        let d = metric.sep(a, x[a], col[t]);
-                        d2[t] += d * d;
-                    }
-                }
+                let d2 = block_d2(metric, &cols, x, first + b);
                 assert!(len + BLOCK <= cand.len());
                 for t in 0..BLOCK {
                     // SAFETY: len + t < len + BLOCK <= cand.len(), checked above
@@ -528,16 +526,9 @@ impl<const D: usize> KdTree<D> {
         g: &mut Group<D>,
         f: &mut impl FnMut(usize, &[(f64, u32)]),
     ) {
-        let nd = &self.nodes[leaf];
-        let (start, end) = (nd.start as usize, nd.end as usize);
-        let reach = (start..end).map(radius).fold(0.0, f64::max);
-        let batch = Batch {
-            leaf,
-            lo: nd.lo,
-            hi: nd.hi,
-            points: &self.points[start..end],
-            ids: Ids::From(start),
-        };
+        let batch = self.leaf_batch(leaf);
+        let start = self.nodes[leaf].start as usize;
+        let reach = (start..start + batch.points.len()).map(radius).fold(0.0, f64::max);
         self.collect_leaves(metric, &batch, reach, g);
         for (t, x) in batch.points.iter().enumerate() {
             let r = radius(start + t);
@@ -590,14 +581,7 @@ impl<const D: usize> KdTree<D> {
             }
             let (first, start) = (leaf * self.slots, g.start[l] as usize);
             for b in (0..self.slots).step_by(BLOCK) {
-                let mut d2 = [0.0f64; BLOCK];
-                for a in 0..D {
-                    let col = &cols[a][first + b..first + b + BLOCK];
-                    for t in 0..BLOCK {
-                        let d = metric.sep(a, x[a], col[t]);
-                        d2[t] += d * d;
-                    }
-                }
+                let d2 = block_d2(metric, &cols, x, first + b);
                 let mut inside = 0u32;
                 for t in 0..BLOCK {
                     inside |= ((d2[t] < r2) as u32) << t;
@@ -627,4 +611,24 @@ impl<const D: usize> KdTree<D> {
         let len = self.scan(metric, x, &mut s.0, r2);
         &s.0.cand[..len]
     }
+}
+
+/// Squared distances from `x` to the [`BLOCK`] points at `at` of the coordinate columns, summed
+/// axis by axis in the order of [`Metric::dist2`] (so they round the same).
+#[inline(always)]
+fn block_d2<M: Metric<D>, const D: usize>(
+    metric: M,
+    cols: &[&[f64]; D],
+    x: &[f64; D],
+    at: usize,
+) -> [f64; BLOCK] {
+    let mut d2 = [0.0f64; BLOCK];
+    for a in 0..D {
+        let col = &cols[a][at..at + BLOCK];
+        for t in 0..BLOCK {
+            let d = metric.sep(a, x[a], col[t]);
+            d2[t] += d * d;
+        }
+    }
+    d2
 }

@@ -39,6 +39,24 @@ fn check_knn<const D: usize>(
     }
 }
 
+/// Brute-force ball: indices of all points within `r` of `x`, ascending.
+fn brute_ball<const D: usize>(
+    boxsize: Option<[f64; D]>,
+    pts: &[[f64; D]],
+    x: &[f64; D],
+    r: f64,
+) -> Vec<i64> {
+    (0..pts.len()).filter(|&j| dist2_in(boxsize, x, &pts[j]) <= r * r).map(|j| j as i64).collect()
+}
+
+/// Squared distance, open or periodic.
+fn dist2_in<const D: usize>(boxsize: Option<[f64; D]>, x: &[f64; D], y: &[f64; D]) -> f64 {
+    match boxsize {
+        Some(b) => Periodic::new(b).unwrap().dist2(x, y),
+        None => Open.dist2(x, y),
+    }
+}
+
 fn check_ball<const D: usize>(pts: &[[f64; D]], boxsize: Option<[f64; D]>, r: f64) {
     let tree = KdTree::new(pts, boxsize, 4).unwrap();
     let nb = tree.query_radius(Queries::Own, &[r], true).unwrap();
@@ -285,19 +303,12 @@ fn ball_with_one_radius_per_point_matches_brute_force() {
         for queries in [Queries::Own, Queries::Points(&pts)] {
             let nb = tree.query_radius(queries, &radius, true).unwrap();
             for q in 0..pts.len() {
-                let d2 = |j: usize| match boxsize {
-                    Some(b) => Periodic::new(b).unwrap().dist2(&pts[q], &pts[j]),
-                    None => Open.dist2(&pts[q], &pts[j]),
-                };
-                let want: Vec<i64> = (0..pts.len())
-                    .filter(|&j| d2(j) <= radius[q] * radius[q])
-                    .map(|j| j as i64)
-                    .collect();
+                let want = brute_ball(boxsize, &pts, &pts[q], radius[q]);
                 let (s, e) = (nb.offsets[q] as usize, nb.offsets[q + 1] as usize);
                 assert_eq!(nb.indices[s..e], want[..], "query {q}");
                 let dist = nb.distances.as_ref().unwrap();
                 for (c, &j) in want.iter().enumerate() {
-                    assert_eq!(dist[s + c], d2(j as usize).sqrt());
+                    assert_eq!(dist[s + c], dist2_in(boxsize, &pts[q], &pts[j as usize]).sqrt());
                 }
             }
         }
@@ -321,14 +332,7 @@ fn ball_of_arbitrary_queries_matches_brute_force() {
         let nb = tree.query_radius(Queries::Points(&queries), &radius, false).unwrap();
         assert!(nb.distances.is_none());
         for (q, x) in queries.iter().enumerate() {
-            let d2 = |j: usize| match boxsize {
-                Some(b) => Periodic::new(b).unwrap().dist2(x, &pts[j]),
-                None => Open.dist2(x, &pts[j]),
-            };
-            let want: Vec<i64> = (0..pts.len())
-                .filter(|&j| d2(j) <= radius[q] * radius[q])
-                .map(|j| j as i64)
-                .collect();
+            let want = brute_ball(boxsize, &pts, x, radius[q]);
             let (s, e) = (nb.offsets[q] as usize, nb.offsets[q + 1] as usize);
             assert_eq!(nb.indices[s..e], want[..], "query {q}");
         }
