@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io.atomic import atomic_path
+from .io.atomic import save_png
 from .kernels import Kernel
 from .sph import density
 
@@ -176,12 +176,6 @@ def radial_profile(r, rho_by_kernel, true, edges):
 # plots
 
 
-def _save(fig, path: Path) -> Path:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    return path
-
-
 def _plots(out_dir: Path, results: dict, sets: dict, profile: dict) -> list[Path]:
     import matplotlib
 
@@ -227,8 +221,7 @@ def _plots(out_dir: Path, results: dict, sets: dict, profile: dict) -> list[Path
         f"SPH density with the same h (distance to the {K_NEIGHBOURS}nd neighbour, itself counted)"
     )
     fig.tight_layout()
-    files.append(_save(fig, out_dir / "homework_scatter.png"))
-    plt.close(fig)
+    files.append(save_png(fig, out_dir / "homework_scatter.png"))
 
     # 2) histograms of the relative errors against the true density
     fig, axes = plt.subplots(1, 4, figsize=(18, 4.2))
@@ -253,8 +246,7 @@ def _plots(out_dir: Path, results: dict, sets: dict, profile: dict) -> list[Path
         ax.legend(fontsize=7, loc="upper right")
     axes[0].set_ylabel("probability density")
     fig.tight_layout()
-    files.append(_save(fig, out_dir / "homework_errors.png"))
-    plt.close(fig)
+    files.append(save_png(fig, out_dir / "homework_errors.png"))
 
     # 3) the Plummer profile
     fig, (top, bottom) = plt.subplots(
@@ -275,8 +267,7 @@ def _plots(out_dir: Path, results: dict, sets: dict, profile: dict) -> list[Path
     bottom.set_xlabel("r / a")
     bottom.set_ylabel("rho / rho_analytic")
     fig.tight_layout()
-    files.append(_save(fig, out_dir / "homework_plummer.png"))
-    plt.close(fig)
+    files.append(save_png(fig, out_dir / "homework_plummer.png"))
     return files
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.atomic import atomic_path
+from ..io.atomic import save_png
 from ..kernels import Kernel, kernel_names
 
 
@@ -30,7 +30,4 @@ def plot_kernels(path: str | Path) -> Path:
     axes[1, 0].set_ylabel("dW/dr")
     axes[0, 2].legend(fontsize=8)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_png(fig, path)

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..exact import sedov as sedov_exact
 from ..exact import sod as sod_exact
-from ..io.atomic import atomic_path
+from ..io.atomic import save_png
 
 
 def _pyplot():
@@ -60,10 +60,7 @@ def plot_sod(fields: dict, t: float, path: str | Path, title: str = "Sod shock t
     axes[0, 0].legend()
     fig.suptitle(f"{title}, t = {t:g}, N = {len(x)}")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_png(fig, path)
 
 
 def radial_profile(r: np.ndarray, values: np.ndarray, rmax: float, bins: int = 50):
@@ -118,7 +115,4 @@ def plot_sedov(
     axes[0].legend(fontsize=8)
     fig.suptitle(f"Sedov-Taylor blast, {dim}D, t = {t:g}, N = {len(r)}")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_png(fig, path)

@@ -6,7 +6,7 @@ use crate::parallel::SharedMut;
 use crate::space::Metric;
 use rayon::prelude::*;
 
-/// Queries per parallel work item.
+/// Queries (own points: about, in whole leaves) per parallel work item.
 const CHUNK: usize = 512;
 
 /// Neighbours of each query in compressed-row (CSR) form: the neighbours of query `q` are

@@ -243,17 +243,11 @@ impl<const D: usize> KdTree<D> {
                     |g, &(l, s, e)| {
                         let mut out = init();
                         let batch = self.query_batch(l, &sorted[s..e], &order[s..e]);
-                        let reach = (0..e - s).map(|t| radius(batch.ids.get(t))).fold(0.0, f64::max);
-                        self.collect_leaves(metric, &batch, reach, g);
-                        for (t, x) in batch.points.iter().enumerate() {
-                            let q = batch.ids.get(t);
-                            let r = radius(q);
-                            let len = with_avx2(#[inline(always)] || {
-                                self.box_distances(metric, x, g);
-                                self.scan(metric, x, g, r * r)
-                            });
-                            row(&mut out, q, &g.cand[..len]);
-                        }
+                        let mut f = |q, nb: &[(f64, u32)]| row(&mut out, q, nb);
+                        with_avx2(
+                            #[inline(always)]
+                            || self.within_batch(metric, &batch, &radius, g, &mut f),
+                        );
                         out
                     },
                 )
@@ -506,7 +500,7 @@ impl<const D: usize> KdTree<D> {
                             let mut f = |i, nb: &[(f64, u32)]| row(&mut out, i, nb);
                             with_avx2(
                                 #[inline(always)]
-                                || self.within_leaf(metric, leaf, &radius, g, &mut f),
+                                || self.within_batch(metric, &self.leaf_batch(leaf), &radius, g, &mut f),
                             );
                         }
                         out
@@ -516,25 +510,26 @@ impl<const D: usize> KdTree<D> {
         })
     }
 
-    /// The points within their radii of every point of one leaf.
+    /// The points within their radii (`radius(id)`) of every point of one batch, to
+    /// `f(id, within)`: one walk for the largest radius, then one scan per point.
     #[inline(always)]
-    fn within_leaf<M: Metric<D>>(
+    fn within_batch<M: Metric<D>>(
         &self,
         metric: M,
-        leaf: usize,
+        batch: &Batch<'_, D>,
         radius: &impl Fn(usize) -> f64,
         g: &mut Group<D>,
         f: &mut impl FnMut(usize, &[(f64, u32)]),
     ) {
-        let batch = self.leaf_batch(leaf);
-        let start = self.nodes[leaf].start as usize;
-        let reach = (start..start + batch.points.len()).map(radius).fold(0.0, f64::max);
-        self.collect_leaves(metric, &batch, reach, g);
+        let ids = (0..batch.points.len()).map(|t| batch.ids.get(t));
+        let reach = ids.map(radius).fold(0.0, f64::max);
+        self.collect_leaves(metric, batch, reach, g);
         for (t, x) in batch.points.iter().enumerate() {
-            let r = radius(start + t);
+            let id = batch.ids.get(t);
+            let r = radius(id);
             self.box_distances(metric, x, g);
             let len = self.scan(metric, x, g, r * r);
-            f(start + t, &g.cand[..len]);
+            f(id, &g.cand[..len]);
         }
     }
 
