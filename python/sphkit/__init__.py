@@ -22,6 +22,7 @@ if _core.__version__ != __version__:  # pragma: no cover - only with a stale bui
 
 from . import exact, plot, problems  # noqa: E402
 from ._core import SmoothingLengthNotConverged, TimestepTooSmall  # noqa: E402
+from .io import load, write_snapshot  # noqa: E402
 from .kernels import Kernel, kernel_names  # noqa: E402
 from .neighbours import KDTree  # noqa: E402
 from .sim import Simulation  # noqa: E402
@@ -53,5 +54,7 @@ __all__ = [
     "gradient",
     "interpolate",
     "kernel_names",
+    "load",
+    "write_snapshot",
     "smoothing_length",
 ]

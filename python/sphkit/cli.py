@@ -1,4 +1,8 @@
-"""The ``sphkit`` command line: ``sphkit demo``, ``sphkit homework``."""
+"""The ``sphkit`` command line: ``sphkit run``, ``sphkit demo``, ``sphkit homework``.
+
+User errors (bad parameters, unreadable files, an output folder in the way) print one line,
+``sphkit: error: ...``, and exit with status 2, without a traceback.
+"""
 
 from __future__ import annotations
 
@@ -39,12 +43,54 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run(args: argparse.Namespace) -> int:
+    """A simulation driven by a parameter file."""
+    from .sim.runner import Runner
+
+    if args.restart and args.overwrite:
+        raise ValueError("--restart and --overwrite exclude each other")
+    progress = False if args.quiet else None
+    runner = Runner(args.params, args.set, restart=args.restart, overwrite=args.overwrite,
+                    progress=progress)
+    result = runner.run()
+    if result.stopped_by is not None:
+        return 128 + int(result.stopped_by)
+    return 0
+
+
+def _add_run(sub) -> None:
+    run = sub.add_parser(
+        "run",
+        help="run a simulation from a TOML parameter file",
+        description="Run a simulation from a TOML parameter file: snapshots in SWIFT's HDF5 "
+        "layout, restart files, statistics.csv and run.log in [run] output_dir.",
+    )
+    run.add_argument("params", help="the parameter file (TOML)")
+    run.add_argument(
+        "--restart", action="store_true", help="continue from the newest restart file"
+    )
+    run.add_argument(
+        "--overwrite", action="store_true", help="replace an earlier run's output in output_dir"
+    )
+    run.add_argument(
+        "-P",
+        dest="set",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override a parameter (VALUE in TOML syntax), e.g. -P run.t_end=0.05",
+    )
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_run)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sphkit", description="Smoothed Particle Hydrodynamics")
     parser.add_argument(
         "--version", action="version", version=f"sphkit {__version__} ({build_info})"
     )
     sub = parser.add_subparsers(dest="command", required=True)
+    _add_run(sub)
     demo = sub.add_parser(
         "demo", help="run the 3D Sod shock tube and plot it against the exact solution"
     )
@@ -64,9 +110,16 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, TypeError, RuntimeError) as exc:
-        print(f"sphkit: error: {exc}", file=sys.stderr)
+    except (ValueError, TypeError, RuntimeError, OSError) as exc:
+        print(f"sphkit: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    if isinstance(exc, OSError) and exc.filename:
+        text = f"{exc.filename}: {exc.strerror or text}"
+    return text
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -5,14 +5,30 @@ Convention: ``h`` is the **support radius**; ``W(r, h) = sigma_d h^-d f(r/h)`` v
 and which is truncated at ``3 h`` (``support == 3``) and renormalised.
 
 Other conventions convert as follows: Monaghan / Phantom / pynbody smoothing length ``h_M``
-(support ``2 h_M``) -> ``h = 2 h_M``; SWIFT's ``H = gamma_K h_S`` is already a support radius.
+(support ``2 h_M``) -> ``h = 2 h_M``; SWIFT's ``H = gamma_K h_S`` is already a support radius,
+and SWIFT's snapshots store ``h_S = H / gamma_K`` (:attr:`Kernel.gamma`).
 """
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from . import _core
+
+#: SWIFT's kernel_gamma = H / sigma (support over the kernel's standard deviation) for its
+#: kernels, from Dehnen & Aly (2012, MNRAS 425, 1068), Table 1, by dimension 1, 2, 3. Used to read
+#: SWIFT's snapshots, whose smoothing lengths are ``H / gamma``; sphkit's own kernels compute
+#: gamma by quadrature (:attr:`Kernel.gamma`), which the tests check against this table.
+SWIFT_KERNEL_GAMMA = {
+    "cubic_spline": (1.732051, 1.778002, 1.825742),
+    "quartic_spline": (1.936492, 1.977173, 2.018932),
+    "quintic": (2.121321, 2.158131, 2.195775),
+    "wendland_c2": (1.620185, 1.897367, 1.936492),
+    "wendland_c4": (1.936492, 2.171239, 2.207940),
+    "wendland_c6": (2.207940, 2.415230, 2.449490),
+}
 
 
 def kernel_names() -> list[str]:
@@ -57,6 +73,13 @@ class Kernel:
     def __repr__(self) -> str:
         return f"Kernel({self.name!r}, dim={self.dim})"
 
+    @property
+    def gamma(self) -> float:
+        """Support over standard deviation, ``H / sigma`` with ``sigma^2 = (1/d) int r^2 W dV``
+        (Dehnen & Aly 2012, eq. 10 and Table 1): SWIFT's ``kernel_gamma``, so that a SWIFT
+        smoothing length is ``h / gamma`` for sphkit's support radius ``h``."""
+        return _gamma(self.name, self.dim)
+
     def _evaluate(self, r, h, derivative: bool):
         r_arr = np.asarray(r, dtype=np.float64)
         h_arr = np.asarray(h, dtype=np.float64)
@@ -79,3 +102,18 @@ class Kernel:
     def dw(self, r, h):
         """Radial derivative ``dW/dr (r, h)``; ``r`` and ``h`` broadcast like numpy arrays."""
         return self._evaluate(r, h, True)
+
+
+@functools.cache
+def _gamma(name: str, dim: int) -> float:
+    # Gauss-Legendre on 24 equal pieces of [0, support]: exact for the piecewise polynomial
+    # kernels (their breaks at 1/3, 1/2, 2/3 fall on piece edges), 1e-15 for the Gaussian
+    kernel = Kernel(name, dim)
+    nodes, weights = np.polynomial.legendre.leggauss(32)
+    edges = np.linspace(0.0, kernel.support, 25)
+    half = 0.5 * np.diff(edges)[:, None]
+    r = (edges[:-1, None] + half * (nodes + 1)).ravel()
+    w = (half * weights).ravel()
+    shell = {1: 2.0, 2: 2 * np.pi, 3: 4 * np.pi}[dim] * r ** (dim - 1)
+    second_moment = float(np.sum(w * shell * r**2 * kernel.w(r, 1.0))) / dim
+    return kernel.support / np.sqrt(second_moment)

@@ -19,6 +19,9 @@ use crate::tree::{KdTree, DEFAULT_LEAFSIZE};
 use rayon::prelude::*;
 use std::time::Instant;
 
+mod state;
+pub use state::State;
+
 /// Conserved quantities at one time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Diagnostics {

@@ -2,7 +2,7 @@
 
 use crate::errors::run;
 use crate::tree::{boxsize_array, points_shape};
-use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -11,8 +11,18 @@ use sphkit_core::integrate::{InitialState, Simulation};
 use sphkit_core::space::as_points;
 use sphkit_core::{with_dim, KernelKind};
 
+mod state;
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<PySimulation>()
+    m.add_class::<PySimulation>()?;
+    m.add_function(wrap_pyfunction!(check_scheme, m)?)
+}
+
+/// Check scheme options (names, types, ranges) without building a simulation.
+#[pyfunction]
+#[pyo3(signature = (opts=None))]
+fn check_scheme(opts: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+    options(opts)?.check().map_err(crate::errors::to_py)
 }
 
 enum AnySim {
@@ -64,12 +74,34 @@ fn options(d: Option<&Bound<'_, PyDict>>) -> PyResult<HydroOptions> {
 #[pyclass(name = "Simulation", module = "sphkit._core")]
 pub struct PySimulation {
     sim: AnySim,
+    /// Thread pool of the chosen size, or None for the global pool.
+    pool: Option<rayon::ThreadPool>,
+}
+
+/// A pool of `threads` threads; 0 means the global pool (all cores or `RAYON_NUM_THREADS`).
+fn thread_pool(threads: usize) -> PyResult<Option<rayon::ThreadPool>> {
+    if threads == 0 {
+        return Ok(None);
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map(Some)
+        .map_err(|e| PyValueError::new_err(format!("threads: cannot start {threads}: {e}")))
+}
+
+/// Run `f` on `pool` (or the global pool).
+fn on_pool<T: Send>(pool: &Option<rayon::ThreadPool>, f: impl FnOnce() -> T + Send) -> T {
+    match pool {
+        Some(p) => p.install(f),
+        None => f(),
+    }
 }
 
 #[pymethods]
 impl PySimulation {
     #[new]
-    #[pyo3(signature = (pos, vel, mass, u, h, boxsize, kernel, opts))]
+    #[pyo3(signature = (pos, vel, mass, u, h, boxsize, kernel, opts, threads=0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -81,14 +113,16 @@ impl PySimulation {
         boxsize: Option<Vec<f64>>,
         kernel: &str,
         opts: Option<&Bound<'_, PyDict>>,
+        threads: usize,
     ) -> PyResult<Self> {
         let kernel = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
         let opts = options(opts)?;
+        let pool = thread_pool(threads)?;
         let (_, dim) = points_shape(&pos, "pos")?;
         let (p, v, m, e) = (pos.as_slice()?, vel.as_slice()?, mass.as_slice()?, u.as_slice()?);
         let h = h.as_ref().map(|h| h.as_slice()).transpose()?;
         let sim = run(py, || {
-            Ok(with_dim!(dim, D => {
+            on_pool(&pool, || Ok(with_dim!(dim, D => {
                 let init = InitialState::<D> {
                     pos: as_points(p)?,
                     vel: as_points(v)?,
@@ -97,27 +131,66 @@ impl PySimulation {
                     h,
                     boxsize: boxsize_array(&boxsize)?,
                 };
-                let s = Simulation::<D>::new(init, kernel, opts)?;
-                match D {
-                    1 => AnySim::D1(same_dim(s)),
-                    2 => AnySim::D2(same_dim(s)),
-                    _ => AnySim::D3(same_dim(s)),
-                }
-            }))
+                AnySim::from(Simulation::<D>::new(init, kernel, opts)?)
+            })))
         })?;
-        Ok(PySimulation { sim })
+        Ok(PySimulation { sim, pool })
+    }
+
+    /// A simulation continued from a dict made by `state()` (see `sphkit.io.restart`).
+    #[staticmethod]
+    #[pyo3(signature = (state, dim, boxsize, kernel, opts, threads=0))]
+    fn from_state(
+        py: Python<'_>,
+        state: &Bound<'_, PyDict>,
+        dim: usize,
+        boxsize: Option<Vec<f64>>,
+        kernel: &str,
+        opts: Option<&Bound<'_, PyDict>>,
+        threads: usize,
+    ) -> PyResult<Self> {
+        let kernel = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
+        let opts = options(opts)?;
+        let pool = thread_pool(threads)?;
+        if !(1..=3).contains(&dim) {
+            return Err(PyValueError::new_err(format!("dim: must be 1, 2 or 3, got {dim}")));
+        }
+        let sim = with_dim!(dim, D => {
+            let st = state::from_dict::<D>(state)?;
+            let bs = boxsize_array::<D>(&boxsize).map_err(crate::errors::to_py)?;
+            let s = run(py, || on_pool(&pool, || Simulation::<D>::from_state(st, kernel, opts, bs)))?;
+            AnySim::from(s)
+        });
+        Ok(PySimulation { sim, pool })
+    }
+
+    /// The whole state, every array in the core's order (for restart files).
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        with_sim!(&self.sim, s => state::to_dict(py, s.state()))
+    }
+
+    /// Start the clock at `time` (before the first step).
+    fn set_time(&mut self, time: f64) -> PyResult<()> {
+        with_sim!(&mut self.sim, s => s.set_start_time(time)).map_err(crate::errors::to_py)
+    }
+
+    /// Threads of the steps (0: the global pool).
+    #[setter]
+    fn set_threads(&mut self, threads: usize) -> PyResult<()> {
+        self.pool = thread_pool(threads)?;
+        Ok(())
     }
 
     /// One step, no longer than `dt_max`.
     fn step(&mut self, py: Python<'_>, dt_max: f64) -> PyResult<()> {
-        let sim = &mut self.sim;
-        run(py, || with_sim!(sim, s => s.step(dt_max)))
+        let (sim, pool) = (&mut self.sim, &self.pool);
+        run(py, || on_pool(pool, || with_sim!(sim, s => s.step(dt_max))))
     }
 
     /// Advance to `t_end` in at most `max_steps` steps; returns the steps taken.
     fn advance_to(&mut self, py: Python<'_>, t_end: f64, max_steps: u64) -> PyResult<u64> {
-        let sim = &mut self.sim;
-        run(py, || with_sim!(sim, s => s.advance_to(t_end, max_steps)))
+        let (sim, pool) = (&mut self.sim, &self.pool);
+        run(py, || on_pool(pool, || with_sim!(sim, s => s.advance_to(t_end, max_steps))))
     }
 
     #[getter]
@@ -161,9 +234,9 @@ impl PySimulation {
             let dim = self.dim();
             let flat = |v: Vec<[f64; _]>| -> Vec<f64> { v.into_iter().flatten().collect() };
             let n = s.pos.len();
-            d.set_item("pos", vec2d(py, flat(s.caller_order(&s.pos)), n, dim)?)?;
-            d.set_item("vel", vec2d(py, flat(s.caller_order(&s.vel)), n, dim)?)?;
-            d.set_item("acc", vec2d(py, flat(s.caller_order(&s.acc)), n, dim)?)?;
+            d.set_item("pos", state::rows(py, flat(s.caller_order(&s.pos)), n, dim)?)?;
+            d.set_item("vel", state::rows(py, flat(s.caller_order(&s.vel)), n, dim)?)?;
+            d.set_item("acc", state::rows(py, flat(s.caller_order(&s.acc)), n, dim)?)?;
             for (name, v) in [
                 ("mass", &s.mass),
                 ("rho", &s.rho),
@@ -183,6 +256,14 @@ impl PySimulation {
         Ok(d)
     }
 
+    /// Conserved quantities now: `(time, mass, (px, py, pz), kinetic, internal)`.
+    fn last_diagnostics(&self) -> (f64, f64, [f64; 3], f64, f64) {
+        with_sim!(&self.sim, s => {
+            let d = s.diagnostics();
+            (d.time, d.mass, d.momentum, d.kinetic, d.internal)
+        })
+    }
+
     /// Conserved quantities per step: dict of arrays `time, mass, momentum (steps, 3), kinetic,
     /// internal`.
     fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -194,7 +275,7 @@ impl PySimulation {
             d.set_item("kinetic", log.iter().map(|l| l.kinetic).collect::<Vec<_>>().into_pyarray(py))?;
             d.set_item("internal", log.iter().map(|l| l.internal).collect::<Vec<_>>().into_pyarray(py))?;
             let mom: Vec<f64> = log.iter().flat_map(|l| l.momentum).collect();
-            d.set_item("momentum", vec2d(py, mom, log.len(), 3)?)?;
+            d.set_item("momentum", state::rows(py, mom, log.len(), 3)?)?;
         });
         Ok(d)
     }
@@ -212,17 +293,19 @@ impl PySimulation {
     }
 }
 
-fn vec2d(py: Python<'_>, v: Vec<f64>, n: usize, c: usize) -> PyResult<Bound<'_, PyArray2<f64>>> {
-    let rows: Vec<Vec<f64>> = v.chunks(c.max(1)).map(|r| r.to_vec()).collect();
-    if rows.len() != n {
-        return Err(PyValueError::new_err("internal: bad field shape"));
-    }
-    PyArray2::from_vec2(py, &rows).map_err(|e| PyValueError::new_err(e.to_string()))
-}
 
-/// Identity between `Simulation<D>` and `Simulation<N>` when `D == N` (checked by the caller's
-/// `match D`), by a checked downcast through `Any` (no unsafe code).
-fn same_dim<const D: usize, const N: usize>(s: Simulation<D>) -> Simulation<N> {
-    let b: Box<dyn std::any::Any> = Box::new(s);
-    *b.downcast::<Simulation<N>>().expect("dimension mismatch")
+impl<const D: usize> From<Simulation<D>> for AnySim {
+    /// The variant of dimension `D`, by a checked downcast through `Any` (no unsafe code).
+    fn from(s: Simulation<D>) -> Self {
+        let b: Box<dyn std::any::Any> = Box::new(s);
+        let b = match b.downcast::<Simulation<1>>() {
+            Ok(s) => return AnySim::D1(*s),
+            Err(b) => b,
+        };
+        let b = match b.downcast::<Simulation<2>>() {
+            Ok(s) => return AnySim::D2(*s),
+            Err(b) => b,
+        };
+        AnySim::D3(*b.downcast::<Simulation<3>>().expect("dimension is 1, 2 or 3"))
+    }
 }

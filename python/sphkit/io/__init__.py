@@ -1,5 +1,8 @@
-"""Input and output: atomic file writes, HDF5 snapshots."""
+"""Input and output: parameter files, snapshots in SWIFT's HDF5 layout, IC files, restart files,
+atomic file writes."""
 
 from .atomic import atomic_path
+from .snapshot import Snapshot, SnapshotError, load
+from .swift import write_snapshot
 
-__all__ = ["atomic_path"]
+__all__ = ["Snapshot", "SnapshotError", "atomic_path", "load", "write_snapshot"]

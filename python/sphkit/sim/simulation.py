@@ -5,7 +5,6 @@
 from __future__ import annotations
 
 import sys
-import time as _time
 
 import numpy as np
 
@@ -52,6 +51,11 @@ class Simulation:
         Lower corner of the periodic box (default 0).
     kernel : str
         Any kernel but ``top_hat`` (its gradient vanishes, so it exerts no force).
+    ids : array_like of int, optional
+        Unique particle IDs (written to snapshots as ``ParticleIDs``); default ``0 .. n-1``.
+    threads : int
+        Threads of the steps (0: all cores, or ``RAYON_NUM_THREADS``); results do not depend
+        on it.
     **scheme
         Options of :data:`SCHEME_DEFAULTS` (unknown names are an error).
     """
@@ -66,6 +70,8 @@ class Simulation:
         boxsize=None,
         origin=None,
         kernel: str = "cubic_spline",
+        ids=None,
+        threads: int = 0,
         **scheme,
     ):
         pos = as_points(pos, "pos")
@@ -92,6 +98,8 @@ class Simulation:
             raise ValueError(f"vel: must have the shape of pos {pos.shape}, got {vel.shape}")
         if self.boxsize is not None:
             _check_inside(pos, self.origin, np.asarray(self.boxsize))
+        self.ids = _ids(ids, n)
+        self._threads = _threads(threads)
         self._core = _core.Simulation(
             np.ascontiguousarray(pos - self.origin),
             vel,
@@ -101,7 +109,86 @@ class Simulation:
             self.boxsize,
             kernel,
             options,
+            self._threads,
         )
+
+    @classmethod
+    def from_snapshot(cls, path, kernel: str | None = None, threads: int = 0, **scheme):
+        """A simulation starting from a snapshot (sphkit's or SWIFT's) or an IC file in the
+        SWIFT / GADGET layout (see :func:`sphkit.load`).
+
+        The kernel and scheme default to the snapshot's own where sphkit wrote it (IC files:
+        ``cubic_spline`` and :data:`SCHEME_DEFAULTS`); keyword arguments override them. The
+        snapshot's time becomes the simulation's start time.
+        """
+        from ..io.snapshot import load
+
+        snap = load(path, kernel=kernel)
+        used = dict(snap.params.get("scheme", {}))
+        used.pop("kernel", None)
+        used = {k: v for k, v in used.items() if k in SCHEME_DEFAULTS}
+        return cls.from_fields(
+            snap.fields,
+            boxsize=snap.boxsize,
+            origin=snap.origin,
+            kernel=kernel or snap.kernel or "cubic_spline",
+            time=snap.time,
+            threads=threads,
+            **{**used, **scheme},
+        )
+
+    @classmethod
+    def from_fields(
+        cls, fields: dict, boxsize=None, origin=None, time: float = 0.0, wrap=True, **kwargs
+    ):
+        """A simulation from a dict of fields (keys as :meth:`fields`, ``ids`` optional); in a
+        periodic box positions are wrapped into it first when ``wrap``."""
+        pos = as_points(fields["pos"], "pos")
+        if boxsize is not None and wrap:
+            box = np.asarray(as_boxsize(boxsize, pos.shape[1]))
+            lo = _origin(origin, pos.shape[1])
+            pos = lo + np.mod(pos - lo, box)
+            pos = np.where(pos >= lo + box, lo, pos)  # a rounding of -0 up to the box length
+        sim = cls(
+            pos,
+            fields.get("vel"),
+            fields["mass"],
+            fields["u"],
+            h=fields.get("h"),
+            boxsize=boxsize,
+            origin=origin,
+            ids=fields.get("ids"),
+            **kwargs,
+        )
+        if time:
+            sim._core.set_time(float(time))
+        return sim
+
+    @classmethod
+    def _restore(cls, state, dim, kernel, scheme, boxsize, origin, ids, threads=0):
+        """The simulation saved by ``sphkit.io.restart`` (its state bit for bit)."""
+        sim = cls.__new__(cls)
+        sim.dim, sim.kernel = int(dim), kernel
+        sim.scheme = dict(scheme)
+        sim.boxsize = None if boxsize is None else [float(b) for b in boxsize]
+        sim.origin = np.asarray(origin, dtype=np.float64)
+        sim.ids = np.asarray(ids, dtype=np.int64)
+        sim._threads = _threads(threads)
+        options = {k: v for k, v in scheme.items() if k in SCHEME_DEFAULTS}
+        sim._core = _core.Simulation.from_state(
+            state, sim.dim, sim.boxsize, kernel, options, sim._threads
+        )
+        return sim
+
+    @property
+    def threads(self) -> int:
+        """Threads of the steps (0: the global pool); results do not depend on it."""
+        return self._threads
+
+    @threads.setter
+    def threads(self, value: int) -> None:
+        self._threads = _threads(value)
+        self._core.threads = self._threads
 
     @property
     def time(self) -> float:
@@ -131,26 +218,18 @@ class Simulation:
         self._core.step(dt_max)
 
     def run(self, t_end: float, progress: bool = True, max_steps: int = 10**9) -> None:
-        """Advance to ``t_end``, showing time, steps and dt on stderr when ``progress``."""
+        """Advance to ``t_end`` (the last step lands on it), showing a progress bar with time,
+        steps, dt and the estimated time left on stderr when ``progress``."""
+        from .progress import progress_bar
+
         t_end = float(t_end)
         if not np.isfinite(t_end) or t_end < self.time:
             raise ValueError(f"t_end: must be finite and >= the current time {self.time}")
-        start, last = _time.perf_counter(), 0.0
         taken = 0
-        while self.time < t_end and taken < max_steps:
-            taken += self._core.advance_to(t_end, min(10, max_steps - taken))
-            now = _time.perf_counter()
-            if progress and (now - last > 0.5 or self.time >= t_end):
-                last = now
-                frac = self.time / t_end if t_end > 0 else 1.0
-                bar = "#" * int(30 * frac)
-                sys.stderr.write(
-                    f"\r[{bar:<30}] t = {self.time:.4g} / {t_end:.4g}  steps = {self.steps}  "
-                    f"dt = {self.dt:.3g}  wall = {now - start:.1f} s"
-                )
-                sys.stderr.flush()
-        if progress:
-            sys.stderr.write("\n")
+        with progress_bar(self.time, t_end, enabled=progress, file=sys.stderr) as bar:
+            while self.time < t_end and taken < max_steps:
+                taken += self._core.advance_to(t_end, min(10, max_steps - taken))
+                bar.show(self.time, self.steps, self.dt)
 
     def fields(self) -> dict:
         """Copies of the particle fields in the caller's particle order.
@@ -177,6 +256,26 @@ class Simulation:
     def updates(self) -> int:
         """Particle updates so far (particles times steps)."""
         return self._core.updates
+
+
+def _ids(ids, n: int) -> np.ndarray:
+    """Unique integer particle IDs, one per particle (default ``0 .. n-1``)."""
+    if ids is None:
+        return np.arange(n, dtype=np.int64)
+    a = np.asarray(ids)
+    if a.dtype.kind not in "iu":
+        raise TypeError(f"ids: must be integers, got dtype {a.dtype}")
+    if a.shape != (n,):
+        raise ValueError(f"ids: needs one ID per particle, shape ({n},), got {a.shape}")
+    if len(np.unique(a)) != n:
+        raise ValueError("ids: must be unique")
+    return a.astype(np.int64)
+
+
+def _threads(threads) -> int:
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 0:
+        raise ValueError(f"threads: must be an integer >= 0 (0: all cores), got {threads!r}")
+    return int(threads)
 
 
 def _option_value(name: str, value):

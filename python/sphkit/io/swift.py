@@ -1,0 +1,287 @@
+"""Snapshots in SWIFT's HDF5 layout, so that swiftsimio, yt, pynbody and h5py open them as they
+are.
+
+What each reader needs (read from their code: swiftsimio 12.4, yt 4.4.3, pynbody 2.8):
+
+- ``Header``: ``Code = "SWIFT"`` (yt recognises the format by it), ``BoxSize`` (a 3-vector even
+  in 1D and 2D), ``Dimension``, ``Time``, ``NumPart_ThisFile`` / ``NumPart_Total`` /
+  ``NumPart_Total_HighWord``, ``MassTable``, ``NumFilesPerSnapshot``, ``Redshift``,
+  ``Scale-factor``; every one-value attribute a 1-element array, strings fixed-length bytes.
+- ``Units`` and ``InternalCodeUnits``: exactly the five ``Unit ... in cgs (U_x)`` attributes
+  (swiftsimio breaks on an extra one; pynbody reads ``InternalCodeUnits``).
+- ``Cosmology`` with ``Cosmological run = 0``; ``Policy`` with ``cosmological integration = 0``
+  (pynbody takes a file for SWIFT only if ``Policy`` exists); ``Parameters`` with
+  ``InitialConditions:periodic`` (yt, swiftsimio); ``HydroScheme`` and ``SubgridScheme`` (yt).
+- Every dataset: the five ``U_x exponent`` attributes (without them swiftsimio returns None for
+  the field), ``a-scale exponent``, ``h-scale exponent`` and the conversion factors to CGS.
+
+sphkit adds a ``/sphkit`` group (version, kernel, gamma, box origin, the used parameters as TOML)
+that no reader needs and :func:`sphkit.load` uses to restore everything exactly.
+
+Smoothing lengths: the file stores SWIFT's ``h_S = h / gamma`` (``h`` sphkit's support radius,
+``gamma`` = ``Kernel.gamma``, SWIFT's ``kernel_gamma``), recorded in ``HydroScheme`` as
+``Kernel gamma``. Coordinates are stored relative to the box's lower corner, in ``[0, BoxSize)``,
+as SWIFT's are; ``/sphkit`` records the corner (``Origin``) and ``sphkit.load`` adds it back.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .atomic import atomic_path
+
+#: SWIFT's particle types per file (gas, dark matter, background DM, sinks, stars, BHs, neutrinos).
+N_TYPES = 7
+
+#: Version of sphkit's additions to the layout (the ``/sphkit`` group).
+LAYOUT_VERSION = 1
+
+
+def exponents(field: str, dim: int) -> tuple[float, float, float]:
+    """(mass, length, time) exponents of a field's unit in ``dim`` dimensions."""
+    d = float(dim)
+    return {
+        "pos": (0, 1, 0),
+        "vel": (0, 1, -1),
+        "acc": (0, 1, -2),
+        "mass": (1, 0, 0),
+        "h": (0, 1, 0),
+        "rho": (1, -d, 0),
+        "u": (0, 2, -2),
+        "P": (1, 2 - d, -2),
+        "cs": (0, 1, -1),
+        "alpha": (0, 0, 0),
+        "omega": (0, 0, 0),
+        "div_v": (0, 0, -1),
+        "dudt": (0, 2, -3),
+        "neighbours": (0, 0, 0),
+        "ids": (0, 0, 0),
+        "dt": (0, 0, 1),
+    }[field]
+
+
+#: sphkit field -> (SWIFT dataset name, description). Names SWIFT itself uses come first.
+DATASETS = {
+    "pos": ("Coordinates", "Positions of the particles, relative to the box's lower corner"),
+    "vel": ("Velocities", "Velocities of the particles"),
+    "mass": ("Masses", "Masses of the particles"),
+    "h": ("SmoothingLengths", "SWIFT smoothing lengths h_S = H / kernel_gamma (H: support)"),
+    "rho": ("Densities", "SPH densities"),
+    "u": ("InternalEnergies", "Specific internal energies"),
+    "P": ("Pressures", "Pressures"),
+    "ids": ("ParticleIDs", "Unique IDs of the particles"),
+    "alpha": ("ViscosityParameters", "Artificial viscosity parameters alpha"),
+    "dt": ("TimeSteps", "Time step each particle takes next"),
+    "acc": ("Accelerations", "Hydrodynamic accelerations"),
+    "cs": ("SoundSpeeds", "Sound speeds"),
+    "omega": ("GradHTerms", "Grad-h terms Omega (Springel & Hernquist 2002)"),
+    "div_v": ("VelocityDivergences", "SPH velocity divergences"),
+    "dudt": ("InternalEnergyRates", "Rates of change of the specific internal energy"),
+    "neighbours": ("NeighbourCounts", "Neighbours within the support"),
+}
+
+#: SWIFT dataset -> sphkit field, with the names of SWIFT's and GADGET's IC files.
+FIELD_OF = {name: field for field, (name, _) in DATASETS.items()} | {
+    "SmoothingLength": "h",
+    "InternalEnergy": "u",
+    "Density": "rho",
+    "Velocity": "vel",
+    "Mass": "mass",
+}
+
+
+def _scalar(value, dtype=np.float64) -> np.ndarray:
+    return np.array([value], dtype=dtype)
+
+
+def _bytes(text: str) -> np.bytes_:
+    return np.bytes_(text.encode())
+
+
+def units_attrs(units: dict) -> dict:
+    """The five ``Unit ... in cgs (U_x)`` attributes of ``Units`` / ``InternalCodeUnits``."""
+    return {
+        "Unit mass in cgs (U_M)": _scalar(units["mass_cgs"]),
+        "Unit length in cgs (U_L)": _scalar(units["length_cgs"]),
+        "Unit time in cgs (U_t)": _scalar(units["time_cgs"]),
+        "Unit current in cgs (U_I)": _scalar(1.0),
+        "Unit temperature in cgs (U_T)": _scalar(1.0),
+    }
+
+
+def dataset_attrs(field: str, dim: int, units: dict) -> dict:
+    """Unit attributes of one dataset, as SWIFT writes them."""
+    m, length, t = exponents(field, dim)
+    factor = units["mass_cgs"] ** m * units["length_cgs"] ** length * units["time_cgs"] ** t
+    parts = [f"{sym}^{e:g}" for sym, e in (("U_M", m), ("U_L", length), ("U_t", t)) if e]
+    return {
+        "U_M exponent": _scalar(m, np.float32),
+        "U_L exponent": _scalar(length, np.float32),
+        "U_t exponent": _scalar(t, np.float32),
+        "U_I exponent": _scalar(0.0, np.float32),
+        "U_T exponent": _scalar(0.0, np.float32),
+        "a-scale exponent": _scalar(0.0, np.float32),
+        "h-scale exponent": _scalar(0.0, np.float32),
+        "Conversion factor to CGS (not including cosmological corrections)": _scalar(factor),
+        "Conversion factor to physical CGS (including cosmological corrections)": _scalar(factor),
+        "Expression for physical CGS units": _bytes(" ".join(parts) + " [ cgs ]" if parts else "[ - ]"),
+        "Description": _bytes(DATASETS[field][1]),
+        "Value stored as physical": _scalar(1, np.int32),
+        "Property can be converted to comoving": _scalar(0, np.int32),
+    }
+
+
+def write_snapshot(
+    path: str | Path,
+    sim,
+    *,
+    params: dict | None = None,
+    params_toml: str = "",
+    units: dict | None = None,
+    precision: str = "double",
+) -> Path:
+    """Write the state of ``sim`` (a :class:`sphkit.Simulation`) to ``path`` in SWIFT's layout,
+    atomically (a temporary file renamed onto ``path`` when complete).
+
+    ``params`` (nested dict of the run's parameters) go into ``Parameters`` as SWIFT's
+    ``Section:key`` strings and, with ``params_toml``, into ``/sphkit``; ``units`` (keys
+    ``length_cgs``, ``mass_cgs``, ``time_cgs``) default to 1. ``precision="single"`` writes the
+    floating-point fields but ``Coordinates`` as float32.
+    """
+    from .. import __version__
+    from ..kernels import Kernel
+
+    if precision not in ("double", "single"):
+        raise ValueError(f"precision: must be 'double' or 'single', got {precision!r}")
+    units = {"length_cgs": 1.0, "mass_cgs": 1.0, "time_cgs": 1.0, **(units or {})}
+    params = params or {}
+    dim, n = sim.dim, sim.n
+    gamma = Kernel(sim.kernel, dim).gamma
+    fields = sim.fields()
+    fields["pos"] = fields["pos"] - sim.origin
+    fields["h"] = fields["h"] / gamma
+    fields["ids"] = sim.ids
+    fields["dt"] = np.full(n, sim.dt)
+    periodic = sim.boxsize is not None
+    box = np.zeros(3)
+    if periodic:
+        box[:dim] = sim.boxsize
+    else:
+        box[:dim] = np.ptp(fields["pos"], axis=0) if n > 1 else 1.0
+    real = np.float32 if precision == "single" else np.float64
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        _write_metadata(f, sim, params, units, box, periodic, gamma)
+        g = f["sphkit"]
+        g.attrs["Version"] = _bytes(__version__)
+        g.attrs["Layout version"] = _scalar(LAYOUT_VERSION, np.int32)
+        g.attrs["Parameters"] = _bytes(params_toml)
+        part = f.create_group("PartType0")
+        for field, (name, _) in DATASETS.items():
+            data = fields[field]
+            if field in ("pos", "vel", "acc"):
+                full = np.zeros((n, 3), dtype=np.float64 if field == "pos" else real)
+                full[:, :dim] = data
+                data = full
+            elif field == "ids":
+                data = np.asarray(data, dtype=np.int64)
+            elif field == "neighbours":
+                data = np.asarray(data, dtype=np.int32)
+            else:
+                data = np.asarray(data, dtype=real)
+            ds = part.create_dataset(name, data=data)
+            for key, value in dataset_attrs(field, dim, units).items():
+                ds.attrs[key] = value
+        part.attrs["NumberOfParticles"] = _scalar(n, np.int64)
+    return Path(path)
+
+
+def _write_metadata(f, sim, params, units, box, periodic, gamma) -> None:
+    counts = np.zeros(N_TYPES, dtype=np.int64)
+    counts[0] = sim.n
+    header = f.create_group("Header")
+    for key, value in {
+        "BoxSize": box,
+        "Code": _bytes("SWIFT"),
+        "Dimension": _scalar(sim.dim, np.int32),
+        "Time": _scalar(sim.time),
+        "Redshift": _scalar(0.0),
+        "Scale-factor": _scalar(1.0),
+        "NumPart_ThisFile": counts,
+        "NumPart_Total": (counts & 0xFFFFFFFF).astype(np.uint32),
+        "NumPart_Total_HighWord": (counts >> 32).astype(np.uint32),
+        "MassTable": np.zeros(N_TYPES),
+        "NumFilesPerSnapshot": _scalar(1, np.int32),
+        "ThisFile": _scalar(0, np.int32),
+        "Flag_Entropy_ICs": _scalar(0, np.int32),
+        "OutputType": _bytes("FullVolume"),
+        "Virtual": _scalar(0, np.int32),
+        "RunName": _bytes("sphkit"),
+        "Step": _scalar(sim.steps, np.int64),
+    }.items():
+        header.attrs[key] = value
+    code = f.create_group("Code")
+    code.attrs["Code"] = _bytes("SWIFT")
+    code.attrs["Written by"] = _bytes("sphkit (SWIFT layout)")
+    for group in ("Units", "InternalCodeUnits"):
+        g = f.create_group(group)
+        for key, value in units_attrs(units).items():
+            g.attrs[key] = value
+    cosmo = f.create_group("Cosmology")
+    cosmo.attrs["Cosmological run"] = _scalar(0, np.int32)
+    cosmo.attrs["Scale-factor"] = _scalar(1.0)
+    cosmo.attrs["Redshift"] = _scalar(0.0)
+    policy = f.create_group("Policy")
+    for key, value in {
+        "cosmological integration": 0,
+        "hydrodynamics": 1,
+        "self-gravity": 0,
+        "external potential": 0,
+    }.items():
+        policy.attrs[key] = _scalar(value, np.int32)
+    par = f.create_group("Parameters")
+    par.attrs["InitialConditions:periodic"] = _bytes(str(int(periodic)))
+    for section, values in sorted(params.items()):
+        if section.startswith("_") or not isinstance(values, dict):
+            continue
+        for key, value in sorted(values.items()):
+            par.attrs[f"{section}:{key}"] = _bytes(_param_text(value))
+    hydro = f.create_group("HydroScheme")
+    scheme = sim.scheme
+    for key, value in {
+        "Scheme": "sphkit density-energy SPH with grad-h terms (Price 2012)",
+        "Kernel function": sim.kernel,
+        "Kernel gamma": gamma,
+        "Smoothing length convention": "SmoothingLengths = support radius / Kernel gamma",
+        "Kernel eta": scheme["eta"],
+        "Adiabatic index": scheme["gamma"],
+        "Dimension": sim.dim,
+        "CFL parameter": scheme["courant"],
+        "Alpha viscosity (max)": scheme["alpha_max"],
+        "Alpha viscosity (min)": scheme["alpha_min"],
+        "Beta viscosity": scheme["beta"],
+        "Conductivity alpha": scheme["alpha_u"],
+        "Smoothing length tolerance": scheme["h_tol"],
+    }.items():
+        if isinstance(value, str):
+            hydro.attrs[key] = _bytes(value)
+        else:
+            hydro.attrs[key] = _scalar(value, np.int32 if isinstance(value, int) else np.float64)
+    f.create_group("SubgridScheme")
+    ours = f.create_group("sphkit")
+    ours.attrs["Kernel"] = _bytes(sim.kernel)
+    ours.attrs["Kernel gamma"] = _scalar(gamma)
+    ours.attrs["Origin"] = np.asarray(sim.origin, dtype=np.float64)
+    ours.attrs["Periodic"] = _scalar(int(periodic), np.int32)
+    ours.attrs["BoxSize"] = np.asarray(sim.boxsize if periodic else box[: sim.dim], dtype=float)
+    ours.attrs["Steps"] = _scalar(sim.steps, np.int64)
+
+
+def _param_text(value) -> str:
+    if isinstance(value, bool):
+        return str(int(value))
+    if isinstance(value, list):
+        return ", ".join(_param_text(v) for v in value)
+    return repr(value) if isinstance(value, float) else str(value)

@@ -1,0 +1,295 @@
+"""``sphkit run PARAMS.toml``: a simulation driven by a parameter file, writing snapshots, restart
+files, ``statistics.csv``, ``run.log`` and ``used_parameters.toml`` to its output folder.
+
+Order of work: every parameter is checked, the output folder is checked (writable, not another
+run's unless ``overwrite``), the initial conditions are read, and only then does the run start.
+Each step that would cross a snapshot time is shortened to land on it. Restart files are written
+every ``[restart] interval_seconds`` of wall-clock time, at the end, and on SIGINT or SIGTERM
+(after the step in progress), after which the run stops with a message saying how to resume.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..io import params as P
+from ..io.atomic import atomic_path
+from ..io.restart import RestartError, read_restart, write_restart
+from ..io.swift import write_snapshot
+from .progress import progress_bar
+from .statistics import Log, Statistics, diagnostics_row
+
+RESTART_DIR = "restart"
+
+
+class RunError(ValueError):
+    """A run that cannot start or continue; the message says why and what to do."""
+
+
+@dataclass
+class RunResult:
+    """What a run did: its simulation, the output folder, and how it ended."""
+
+    sim: object
+    output: Path
+    snapshots: list
+    stopped_by: int | None = None
+    summary: str = ""
+
+
+def output_files(output: Path, basename: str) -> list[Path]:
+    """The files of a run in ``output`` (snapshots, restarts, record)."""
+    found = sorted(output.glob(f"{basename}_[0-9][0-9][0-9][0-9].hdf5"))
+    for name in ("used_parameters.toml", "statistics.csv", "run.log"):
+        if (output / name).exists():
+            found.append(output / name)
+    found += sorted((output / RESTART_DIR).glob("restart_*.h5"))
+    return found
+
+
+def check_output(params: dict, restart: bool, overwrite: bool) -> Path:
+    """The output folder, created and checked writable; refuse another run's output unless
+    ``overwrite`` (which removes it) or ``restart``."""
+    output = P.resolve(params, params["run"]["output_dir"])
+    basename = params["snapshots"]["basename"]
+    if output.exists() and not output.is_dir():
+        raise RunError(f"[run] output_dir: {output} exists and is not a folder")
+    try:
+        (output / RESTART_DIR).mkdir(parents=True, exist_ok=True)
+        probe = output / f".sphkit-write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise RunError(f"[run] output_dir: cannot write to {output} ({exc.strerror})") from None
+    existing = output_files(output, basename)
+    if restart:
+        return output
+    if existing and not overwrite:
+        names = ", ".join(p.name for p in existing[:3]) + (", ..." if len(existing) > 3 else "")
+        raise RunError(
+            f"[run] output_dir: {output} holds another run's output ({names}); use --overwrite "
+            "to replace it, --restart to continue it, or another output_dir"
+        )
+    for p in existing:
+        p.unlink()
+    return output
+
+
+def newest_restart(output: Path) -> Path:
+    """The newest restart file in ``output`` (by step number in its name)."""
+    files = sorted((output / RESTART_DIR).glob("restart_*.h5"))
+    if not files:
+        raise RunError(f"--restart: no restart file in {output / RESTART_DIR}")
+    return files[-1]
+
+
+def read_ics(params: dict):
+    """The IC file of ``[initial_conditions] file`` read (None for a built-in problem)."""
+    from ..io.snapshot import load
+
+    ics = params["initial_conditions"]
+    if "file" not in ics:
+        return None
+    kernel = params["scheme"].get("kernel", "cubic_spline")
+    return load(P.resolve(params, ics["file"]), kernel=kernel, periodic=ics["periodic"])
+
+
+def build_simulation(params: dict, snap=None):
+    """The simulation of ``[initial_conditions]`` (``snap``: its IC file, read) and
+    ``[scheme]``; fills in the scheme the simulation uses."""
+    from .. import problems
+    from .simulation import Simulation
+
+    ics, scheme = params["initial_conditions"], dict(params["scheme"])
+    kernel = scheme.pop("kernel", "cubic_spline")
+    threads = params["run"]["threads"]
+    if "problem" in ics:
+        args = {k: v for k, v in ics.items() if k in P.PROBLEM_ARGS[ics["problem"]]}
+        make = getattr(problems, ics["problem"])
+        sim = make(**args, kernel=kernel, **scheme)
+        sim.threads = threads
+    else:
+        snap = snap if snap is not None else read_ics(params)
+        sim = Simulation.from_fields(
+            snap.fields,
+            boxsize=snap.boxsize,
+            origin=snap.origin,
+            time=snap.time,
+            kernel=kernel,
+            threads=threads,
+            **scheme,
+        )
+    params["scheme"] = {"kernel": sim.kernel, **sim.scheme}
+    return sim
+
+
+class Runner:
+    """One run of a parameter file; :meth:`run` does it."""
+
+    def __init__(self, params_path, overrides=(), restart=False, overwrite=False, progress=None):
+        self.params_path = Path(params_path)
+        self.params = P.read_params(self.params_path, list(overrides))
+        scheme = {k: v for k, v in self.params["scheme"].items() if k != "kernel"}
+        from .. import _core
+
+        try:
+            _core.check_scheme(scheme)
+        except ValueError as exc:
+            raise P.ParameterError(f"{self.params_path}: [scheme] {exc}") from None
+        self.restart, self.progress = restart, progress
+        self._ics = None if restart else read_ics(self.params)
+        self.output = check_output(self.params, restart, overwrite)
+        self.stop_signal: int | None = None
+
+    # ----------------------------------------------------------------------------------------
+    def _start(self):
+        """Fresh start or restart: the simulation and the driver's state."""
+        threads = self.params["run"]["threads"]
+        if self.restart:
+            path = newest_restart(self.output)
+            try:
+                sim, driver = read_restart(path, threads=threads)
+            except RestartError as exc:
+                older = sorted((self.output / RESTART_DIR).glob("restart_*.h5"))[:-1]
+                hint = f"; an older one is {older[-1].name}: delete {path.name} to use it" if older else ""
+                raise RunError(f"--restart: {exc}{hint}") from None
+            used = driver["params"]
+            changed = P.physics_differences(used, P.public(self.params))
+            if changed:
+                raise RunError(
+                    "--restart: the parameter file changes the physics of the run it continues: "
+                    + "; ".join(changed)
+                )
+            self.params["scheme"] = used["scheme"]
+            driver["restart_file"] = path.name
+            return sim, driver
+        sim = build_simulation(self.params, self._ics)
+        with atomic_path(self.output / "used_parameters.toml") as tmp:
+            tmp.write_text(P.to_toml(self.params))
+        d = sim._core.last_diagnostics()
+        driver = {
+            "snapshot_index": 0,
+            "stats_rows": 0,
+            "wall": 0.0,
+            "cpu": 0.0,
+            "energy0": d[3] + d[4],
+            "updates0": sim.updates,
+            "restart_count": 0,
+        }
+        return sim, driver
+
+    def _handle(self, signum, frame) -> None:
+        self.stop_signal = signum
+
+    def run(self) -> RunResult:
+        """Run to ``[run] t_end`` (or until SIGINT / SIGTERM)."""
+        log = Log(self.output / "run.log", echo=None)
+        old = {s: signal.signal(s, self._handle) for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            return self._run(log)
+        finally:
+            for s, handler in old.items():
+                signal.signal(s, handler)
+
+    def _run(self, log: Log) -> RunResult:
+        from .. import __version__
+
+        params = self.params
+        sim, driver = self._start()
+        t_end = params["run"]["t_end"]
+        times = P.snapshot_times(params)
+        basename, precision = params["snapshots"]["basename"], params["snapshots"]["precision"]
+        interval = params["restart"]["interval_seconds"]
+        toml = P.to_toml(params)
+        if not self.restart:
+            driver["params"] = P.public(params)
+        stats = Statistics(self.output / "statistics.csv", rows=driver["stats_rows"])
+        wall0, cpu0 = _time.perf_counter() - driver["wall"], _time.process_time() - driver["cpu"]
+        last_restart = _time.perf_counter()
+        written = []
+        say = print
+        what = "restarted from " + driver["restart_file"] if self.restart else "started"
+        log(
+            f"sphkit {__version__} {what}: {self.params_path}, {sim.n} particles in {sim.dim}D, "
+            f"kernel {sim.kernel}, t = {sim.time:.6g} -> {t_end:.6g}, output {self.output}",
+        )
+        print(f"sphkit {__version__}: {sim.n} particles in {sim.dim}D, {what}; output {self.output}")
+
+        def snapshot(index: int) -> None:
+            path = self.output / f"{basename}_{index:04d}.hdf5"
+            units = params["units"]
+            write_snapshot(path, sim, params=driver["params"], params_toml=toml, units=units, precision=precision)
+            written.append(path)
+            log(f"snapshot {path.name} at t = {sim.time:.6g} (step {sim.steps})", echo=False)
+            say(f"wrote {path.name} at t = {sim.time:.6g}")
+
+        def restart_file() -> Path:
+            stats.flush()
+            driver["stats_rows"] = stats.rows
+            driver["wall"] = _time.perf_counter() - wall0
+            driver["cpu"] = _time.process_time() - cpu0
+            path = self.output / RESTART_DIR / f"restart_{sim.steps:010d}.h5"
+            write_restart(path, sim, driver)
+            keep = params["restart"]["keep"]
+            for old in sorted((self.output / RESTART_DIR).glob("restart_*.h5"))[:-keep]:
+                old.unlink()
+            log(f"restart file {path.name} at t = {sim.time:.6g} (step {sim.steps})", echo=False)
+            return path
+
+        index = driver["snapshot_index"]
+        if not self.restart:
+            # snapshots due at the start: the initial state (t = 0 or the IC file's time)
+            while index < len(times) and times[index] <= sim.time:
+                if times[index] == sim.time:
+                    snapshot(index)
+                index += 1
+            driver["snapshot_index"] = index
+        with progress_bar(sim.time, t_end, enabled=self.progress) as bar:
+            say = bar.write
+            while sim.time < t_end and self.stop_signal is None:
+                target = times[index] if index < len(times) else t_end
+                t_before = sim.time
+                sim._core.advance_to(target, 1)
+                stats.append(diagnostics_row(sim, sim.time - t_before, _time.perf_counter() - wall0))
+                bar.show(sim.time, sim.steps, sim.dt)
+                if index < len(times) and sim.time >= target:
+                    snapshot(index)
+                    index += 1
+                    driver["snapshot_index"] = index
+                if _time.perf_counter() - last_restart >= interval:
+                    restart_file()
+                    last_restart = _time.perf_counter()
+        path = restart_file()
+        stats.close()
+        if self.stop_signal is not None:
+            name = signal.Signals(self.stop_signal).name
+            message = (
+                f"stopped by {name} at t = {sim.time:.6g} (step {sim.steps}); restart file "
+                f"{path}; continue with: sphkit run {self.params_path} --restart"
+            )
+            log(message, echo=False)
+            print(f"sphkit: {message}", file=sys.stderr)
+            return RunResult(sim, self.output, written, stopped_by=self.stop_signal)
+        summary = self._summary(sim, driver)
+        log(summary, echo=False)
+        print(summary)
+        return RunResult(sim, self.output, written, summary=summary)
+
+    def _summary(self, sim, driver) -> str:
+        d = sim._core.last_diagnostics()
+        energy = d[3] + d[4]
+        e0 = driver["energy0"]
+        err = (energy - e0) / abs(e0) if e0 else float("nan")
+        updates = sim.updates - driver["updates0"]
+        cpu, wall = driver["cpu"], driver["wall"]
+        per = cpu / updates * 1e6 if updates else float("nan")
+        return (
+            f"done: t = {sim.time:.6g}, {sim.steps} steps, {updates} particle updates, "
+            f"wall {wall:.1f} s, CPU {cpu:.1f} s, {per:.2f} us CPU per particle update, "
+            f"energy error {err:+.2e}"
+        )
