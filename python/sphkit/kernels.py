@@ -17,8 +17,8 @@ import numpy as np
 
 from . import _core
 
-#: SWIFT's kernel_gamma = H / sigma (support over the kernel's standard deviation) for its
-#: kernels, from Dehnen & Aly (2012, MNRAS 425, 1068), Table 1, by dimension 1, 2, 3. Used to read
+#: SWIFT's kernel_gamma = H / (2 sigma) (support over twice the kernel's standard deviation) for
+#: its kernels, from Dehnen & Aly (2012, MNRAS 425, 1068), Table 1, by dimension 1, 2, 3. Used to read
 #: SWIFT's snapshots, whose smoothing lengths are ``H / gamma``; sphkit's own kernels compute
 #: gamma by quadrature (:attr:`Kernel.gamma`), which the tests check against this table.
 SWIFT_KERNEL_GAMMA = {
@@ -75,9 +75,9 @@ class Kernel:
 
     @property
     def gamma(self) -> float:
-        """Support over standard deviation, ``H / sigma`` with ``sigma^2 = (1/d) int r^2 W dV``
-        (Dehnen & Aly 2012, eq. 10 and Table 1): SWIFT's ``kernel_gamma``, so that a SWIFT
-        smoothing length is ``h / gamma`` for sphkit's support radius ``h``."""
+        """Support over smoothing scale, ``H / h_S`` with ``h_S = 2 sigma`` and ``sigma^2 = (1/d)
+        int r^2 W dV`` (Dehnen & Aly 2012, Sec. 2 and Table 1): SWIFT's ``kernel_gamma``, so
+        that a SWIFT smoothing length is ``h / gamma`` for sphkit's support radius ``h``."""
         return _gamma(self.name, self.dim)
 
     def _evaluate(self, r, h, derivative: bool):
@@ -116,4 +116,4 @@ def _gamma(name: str, dim: int) -> float:
     w = (half * weights).ravel()
     shell = {1: 2.0, 2: 2 * np.pi, 3: 4 * np.pi}[dim] * r ** (dim - 1)
     second_moment = float(np.sum(w * shell * r**2 * kernel.w(r, 1.0))) / dim
-    return kernel.support / np.sqrt(second_moment)
+    return kernel.support / (2.0 * np.sqrt(second_moment))

@@ -3,6 +3,7 @@ atomic file writes."""
 
 from .atomic import atomic_path
 from .snapshot import Snapshot, SnapshotError, load
+from .ics import write_ics
 from .swift import write_snapshot
 
-__all__ = ["Snapshot", "SnapshotError", "atomic_path", "load", "write_snapshot"]
+__all__ = ["Snapshot", "SnapshotError", "atomic_path", "load", "write_ics", "write_snapshot"]

@@ -131,16 +131,35 @@ def build_simulation(params: dict, snap=None):
 class Runner:
     """One run of a parameter file; :meth:`run` does it."""
 
-    def __init__(self, params_path, overrides=(), restart=False, overwrite=False, progress=None):
+    def __init__(
+        self,
+        params_path,
+        overrides=(),
+        restart=False,
+        overwrite=False,
+        progress=None,
+        stop_after_steps=None,
+    ):
+        """``stop_after_steps``: send this process SIGINT after that many steps (to test the
+        interruption and restart path deterministically)."""
         self.params_path = Path(params_path)
+        self.stop_after_steps = stop_after_steps
         self.params = P.read_params(self.params_path, list(overrides))
         scheme = {k: v for k, v in self.params["scheme"].items() if k != "kernel"}
         from .. import _core
+
+        from ..kernels import Kernel
 
         try:
             _core.check_scheme(scheme)
         except ValueError as exc:
             raise P.ParameterError(f"{self.params_path}: [scheme] {exc}") from None
+        kernel = self.params["scheme"].get("kernel", "cubic_spline")
+        if not Kernel(kernel, 3).has_gradient:
+            raise P.ParameterError(
+                f"{self.params_path}: [scheme] kernel: {kernel} cannot be used for forces (its "
+                "gradient vanishes inside the support); choose e.g. cubic_spline"
+            )
         self.restart, self.progress = restart, progress
         self._ics = None if restart else read_ics(self.params)
         self.output = check_output(self.params, restart, overwrite)
@@ -249,12 +268,16 @@ class Runner:
                     snapshot(index)
                 index += 1
             driver["snapshot_index"] = index
+        taken = 0
         with progress_bar(sim.time, t_end, enabled=self.progress) as bar:
             say = bar.write
             while sim.time < t_end and self.stop_signal is None:
                 target = times[index] if index < len(times) else t_end
                 t_before = sim.time
                 sim._core.advance_to(target, 1)
+                taken += 1
+                if taken == self.stop_after_steps:
+                    signal.raise_signal(signal.SIGINT)
                 stats.append(diagnostics_row(sim, sim.time - t_before, _time.perf_counter() - wall0))
                 bar.show(sim.time, sim.steps, sim.dt)
                 if index < len(times) and sim.time >= target:
