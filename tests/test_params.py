@@ -54,7 +54,9 @@ def test_snapshot_times():
 
 def test_overrides(tmp_path):
     path = write(tmp_path, GOOD)
-    p = P.read_params(path, ["run.t_end=0.5", "scheme.kernel=wendland_c2", "initial_conditions.n=9"])
+    p = P.read_params(
+        path, ["run.t_end=0.5", "scheme.kernel=wendland_c2", "initial_conditions.n=9"]
+    )
     assert p["run"]["t_end"] == 0.5 and p["scheme"]["kernel"] == "wendland_c2"
     assert p["initial_conditions"]["n"] == 9
     with pytest.raises(P.ParameterError, match="section.key=value"):
@@ -68,7 +70,10 @@ BAD = [
     ("[run]\nt_end = 'soon'\n", r"\[run\] t_end: must be a number, got 'soon'"),
     ("[run]\nt_end = -1\n", r"\[run\] t_end: must be > 0, got -1"),
     ("[run]\nthreads = 1.5\n", r"\[run\] threads: must be an integer, got 1.5"),
-    ("[scheme]\nkernel = 'cubic'\n", r"kernel: must be one of .* \(did you mean 'cubic_spline'\?\)"),
+    (
+        "[scheme]\nkernel = 'cubic'\n",
+        r"kernel: must be one of .* \(did you mean 'cubic_spline'\?\)",
+    ),
     ("[scheme]\nswitch = 1\n", r"\[scheme\] switch: must be true or false, got 1"),
     ("[snapshots]\nprecision = 'half'\n", r"precision: must be one of 'double', 'single'"),
     ("[snapshots]\ntimes = [0.1, 0.05]\n", r"times: must increase strictly"),

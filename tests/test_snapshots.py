@@ -35,7 +35,7 @@ def test_kernel_gamma_matches_dehnen_aly_table():
     for name, values in SWIFT_KERNEL_GAMMA.items():
         if name not in sphkit.kernel_names():
             continue
-        for dim, expected in zip((1, 2, 3), values):
+        for dim, expected in zip((1, 2, 3), values, strict=False):
             got = sphkit.Kernel(name, dim).gamma
             worst = max(worst, abs(got - expected))
             assert got == pytest.approx(expected, abs=2e-6), (name, dim)

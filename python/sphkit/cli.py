@@ -50,8 +50,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.restart and args.overwrite:
         raise ValueError("--restart and --overwrite exclude each other")
     progress = False if args.quiet else None
-    runner = Runner(args.params, args.set, restart=args.restart, overwrite=args.overwrite,
-                    progress=progress)
+    runner = Runner(
+        args.params, args.set, restart=args.restart, overwrite=args.overwrite, progress=progress
+    )
     result = runner.run()
     if result.stopped_by is not None:
         return 128 + int(result.stopped_by)
@@ -66,9 +67,7 @@ def _add_run(sub) -> None:
         "layout, restart files, statistics.csv and run.log in [run] output_dir.",
     )
     run.add_argument("params", help="the parameter file (TOML)")
-    run.add_argument(
-        "--restart", action="store_true", help="continue from the newest restart file"
-    )
+    run.add_argument("--restart", action="store_true", help="continue from the newest restart file")
     run.add_argument(
         "--overwrite", action="store_true", help="replace an earlier run's output in output_dir"
     )

@@ -17,10 +17,10 @@ import numpy as np
 
 from . import _core
 
-#: SWIFT's kernel_gamma = H / (2 sigma) (support over twice the kernel's standard deviation) for
-#: its kernels, from Dehnen & Aly (2012, MNRAS 425, 1068), Table 1, by dimension 1, 2, 3. Used to read
-#: SWIFT's snapshots, whose smoothing lengths are ``H / gamma``; sphkit's own kernels compute
-#: gamma by quadrature (:attr:`Kernel.gamma`), which the tests check against this table.
+#: SWIFT's kernel_gamma = H / (2 sigma) (support over twice the kernel's standard deviation)
+#: for its kernels, from Dehnen & Aly (2012, MNRAS 425, 1068), Table 1, by dimension 1, 2, 3.
+#: Used to read SWIFT's snapshots, whose smoothing lengths are ``H / gamma``; sphkit's own
+#: kernels compute gamma by quadrature (:attr:`Kernel.gamma`), checked against this table.
 SWIFT_KERNEL_GAMMA = {
     "cubic_spline": (1.732051, 1.778002, 1.825742),
     "quartic_spline": (1.936492, 1.977173, 2.018932),

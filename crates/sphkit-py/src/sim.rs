@@ -122,17 +122,19 @@ impl PySimulation {
         let (p, v, m, e) = (pos.as_slice()?, vel.as_slice()?, mass.as_slice()?, u.as_slice()?);
         let h = h.as_ref().map(|h| h.as_slice()).transpose()?;
         let sim = run(py, || {
-            on_pool(&pool, || Ok(with_dim!(dim, D => {
-                let init = InitialState::<D> {
-                    pos: as_points(p)?,
-                    vel: as_points(v)?,
-                    mass: m,
-                    u: e,
-                    h,
-                    boxsize: boxsize_array(&boxsize)?,
-                };
-                AnySim::from(Simulation::<D>::new(init, kernel, opts)?)
-            })))
+            on_pool(&pool, || {
+                Ok(with_dim!(dim, D => {
+                    let init = InitialState::<D> {
+                        pos: as_points(p)?,
+                        vel: as_points(v)?,
+                        mass: m,
+                        u: e,
+                        h,
+                        boxsize: boxsize_array(&boxsize)?,
+                    };
+                    AnySim::from(Simulation::<D>::new(init, kernel, opts)?)
+                }))
+            })
         })?;
         Ok(PySimulation { sim, pool })
     }
@@ -292,7 +294,6 @@ impl PySimulation {
         Ok(d)
     }
 }
-
 
 impl<const D: usize> From<Simulation<D>> for AnySim {
     /// The variant of dimension `D`, by a checked downcast through `Any` (no unsafe code).

@@ -2,8 +2,8 @@
 atomic file writes."""
 
 from .atomic import atomic_path
-from .snapshot import Snapshot, SnapshotError, load
 from .ics import write_ics
+from .snapshot import Snapshot, SnapshotError, load
 from .swift import write_snapshot
 
 __all__ = ["Snapshot", "SnapshotError", "atomic_path", "load", "write_ics", "write_snapshot"]

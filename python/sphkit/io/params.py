@@ -257,7 +257,7 @@ def _check_combinations(p: dict, where: str) -> None:
             if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
                 raise ParameterError(f"{name}: must be a list of numbers, got {t!r}")
         times = [float(t) for t in times]
-        if any(b <= a for a, b in zip(times, times[1:])):
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
             raise ParameterError(f"{name}: must increase strictly, got {times}")
         if times and (times[0] < 0 or times[-1] > t_end):
             raise ParameterError(f"{name}: must lie in [0, t_end = {t_end}], got {times}")

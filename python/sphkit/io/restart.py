@@ -87,9 +87,9 @@ def read_restart(path: str | Path, threads: int = 0):
                 )
             arrays = {}
             f.visititems(
-                lambda name, obj: arrays.__setitem__(name, obj[()])
-                if isinstance(obj, h5py.Dataset)
-                else None
+                lambda name, obj: (
+                    arrays.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None
+                )
             )
             meta = str(f.attrs["meta"])
             checksum = str(f.attrs["sha256"])

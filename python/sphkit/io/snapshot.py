@@ -119,8 +119,7 @@ def _read(f: h5py.File, path: Path, kernel: str | None, periodic: bool | None) -
         data = ds[...]
         if len(data) != n:
             raise SnapshotError(
-                f"{path}: PartType0/{name} has {len(data)} rows but Header/NumPart_Total "
-                f"says {n}"
+                f"{path}: PartType0/{name} has {len(data)} rows but Header/NumPart_Total says {n}"
             )
         fields[key] = data
     for key, name in (("pos", "Coordinates"), ("vel", "Velocities"), ("u", "InternalEnergies")):
@@ -209,7 +208,10 @@ def _swift_kernel(f: h5py.File, dim: int, kernel: str | None) -> tuple[str | Non
 
 
 def _swift_periodic(f: h5py.File) -> bool:
-    for group, key in (("Parameters", "InitialConditions:periodic"), ("RuntimePars", "PeriodicBoundariesOn")):
+    for group, key in (
+        ("Parameters", "InitialConditions:periodic"),
+        ("RuntimePars", "PeriodicBoundariesOn"),
+    ):
         g = f.get(group)
         if g is not None and key in g.attrs:
             value = g.attrs[key]

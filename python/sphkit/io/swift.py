@@ -127,7 +127,9 @@ def dataset_attrs(field: str, dim: int, units: dict) -> dict:
         "h-scale exponent": _scalar(0.0, np.float32),
         "Conversion factor to CGS (not including cosmological corrections)": _scalar(factor),
         "Conversion factor to physical CGS (including cosmological corrections)": _scalar(factor),
-        "Expression for physical CGS units": _bytes(" ".join(parts) + " [ cgs ]" if parts else "[ - ]"),
+        "Expression for physical CGS units": _bytes(
+            " ".join(parts) + " [ cgs ]" if parts else "[ - ]"
+        ),
         "Description": _bytes(DATASETS[field][1]),
         "Value stored as physical": _scalar(1, np.int32),
         "Property can be converted to comoving": _scalar(0, np.int32),

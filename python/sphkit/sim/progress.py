@@ -29,7 +29,9 @@ class _Bar:
 
 
 @contextlib.contextmanager
-def progress_bar(t_start: float, t_end: float, enabled: bool | None = True, file=None) -> Iterator[_Bar]:
+def progress_bar(
+    t_start: float, t_end: float, enabled: bool | None = True, file=None
+) -> Iterator[_Bar]:
     """A tqdm bar over simulation time ``[t_start, t_end]``; ``enabled=None`` shows it only on a
     terminal, ``False`` never."""
     if enabled is False:

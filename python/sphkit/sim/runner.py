@@ -147,7 +147,6 @@ class Runner:
         self.params = P.read_params(self.params_path, list(overrides))
         scheme = {k: v for k, v in self.params["scheme"].items() if k != "kernel"}
         from .. import _core
-
         from ..kernels import Kernel
 
         try:
@@ -175,7 +174,11 @@ class Runner:
                 sim, driver = read_restart(path, threads=threads)
             except RestartError as exc:
                 older = sorted((self.output / RESTART_DIR).glob("restart_*.h5"))[:-1]
-                hint = f"; an older one is {older[-1].name}: delete {path.name} to use it" if older else ""
+                hint = (
+                    f"; an older one is {older[-1].name}: delete {path.name} to use it"
+                    if older
+                    else ""
+                )
                 raise RunError(f"--restart: {exc}{hint}") from None
             used = driver["params"]
             changed = P.physics_differences(used, P.public(self.params))
@@ -237,12 +240,21 @@ class Runner:
             f"sphkit {__version__} {what}: {self.params_path}, {sim.n} particles in {sim.dim}D, "
             f"kernel {sim.kernel}, t = {sim.time:.6g} -> {t_end:.6g}, output {self.output}",
         )
-        print(f"sphkit {__version__}: {sim.n} particles in {sim.dim}D, {what}; output {self.output}")
+        print(
+            f"sphkit {__version__}: {sim.n} particles in {sim.dim}D, {what}; output {self.output}"
+        )
 
         def snapshot(index: int) -> None:
             path = self.output / f"{basename}_{index:04d}.hdf5"
             units = params["units"]
-            write_snapshot(path, sim, params=driver["params"], params_toml=toml, units=units, precision=precision)
+            write_snapshot(
+                path,
+                sim,
+                params=driver["params"],
+                params_toml=toml,
+                units=units,
+                precision=precision,
+            )
             written.append(path)
             log(f"snapshot {path.name} at t = {sim.time:.6g} (step {sim.steps})", echo=False)
             say(f"wrote {path.name} at t = {sim.time:.6g}")
@@ -278,7 +290,9 @@ class Runner:
                 taken += 1
                 if taken == self.stop_after_steps:
                     signal.raise_signal(signal.SIGINT)
-                stats.append(diagnostics_row(sim, sim.time - t_before, _time.perf_counter() - wall0))
+                stats.append(
+                    diagnostics_row(sim, sim.time - t_before, _time.perf_counter() - wall0)
+                )
                 bar.show(sim.time, sim.steps, sim.dt)
                 if index < len(times) and sim.time >= target:
                     snapshot(index)

@@ -88,10 +88,7 @@ impl<const D: usize> Simulation<D> {
         }
         for (name, len) in lengths.into_iter().chain(scalars.map(|(n, l)| (*n, l))) {
             if len != n {
-                return Err(SphError::invalid(
-                    name,
-                    format!("has {len} entries but pos has {n}"),
-                ));
+                return Err(SphError::invalid(name, format!("has {len} entries but pos has {n}")));
             }
         }
         let mut seen = vec![false; n];
@@ -187,8 +184,14 @@ mod tests {
         let vel = vec![[0.0; 2]; pos.len()];
         let mass = vec![1.0 / (n * n) as f64; pos.len()];
         let u: Vec<f64> = (0..pos.len()).map(|k| if k == 78 { 50.0 } else { 1e-3 }).collect();
-        let init =
-            InitialState { pos: &pos, vel: &vel, mass: &mass, u: &u, h: None, boxsize: Some([1.0; 2]) };
+        let init = InitialState {
+            pos: &pos,
+            vel: &vel,
+            mass: &mass,
+            u: &u,
+            h: None,
+            boxsize: Some([1.0; 2]),
+        };
         Simulation::new(init, KernelKind::CubicSpline, HydroOptions::default()).unwrap()
     }
 
@@ -199,13 +202,8 @@ mod tests {
             a.step(f64::INFINITY).unwrap();
         }
         let saved = a.state();
-        let mut b = Simulation::from_state(
-            saved.clone(),
-            a.kernel(),
-            *a.options(),
-            a.boxsize(),
-        )
-        .unwrap();
+        let mut b =
+            Simulation::from_state(saved.clone(), a.kernel(), *a.options(), a.boxsize()).unwrap();
         assert_eq!(b.state(), saved);
         for _ in 0..4 {
             a.step(f64::INFINITY).unwrap();
