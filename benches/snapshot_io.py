@@ -39,13 +39,31 @@ from sphkit.io.restart import read_restart, write_restart
 from sphkit.io.swift import DATASETS
 
 
-def best(fn, repeats: int) -> float:
+def best(fn, repeats: int, fresh: Path | None = None) -> float:
+    """Best wall time of ``fn()``; with ``fresh``, ``fn(path)`` writes a new file each time
+    (as a run does: every snapshot is a new file), removed after the timing."""
     times = []
-    for _ in range(repeats):
+    for k in range(repeats):
+        path = None if fresh is None else fresh.with_name(f"{fresh.stem}_{k}{fresh.suffix}")
         t = time.perf_counter()
-        fn()
+        fn() if path is None else fn(path)
         times.append(time.perf_counter() - t)
+        if path is not None and k < repeats - 1:
+            path.unlink()
     return min(times)
+
+
+def interleaved(ours, theirs, path_ours: Path, path_theirs: Path, repeats: int):
+    """Best wall times of ``ours(path)`` and ``theirs(path)``, alternating, each writing a new
+    file every time (as a run's snapshots are new files): page-cache effects hit both alike."""
+    t_ours, t_theirs = [], []
+    for _ in range(repeats):
+        for fn, path, times in ((ours, path_ours, t_ours), (theirs, path_theirs, t_theirs)):
+            path.unlink(missing_ok=True)
+            t = time.perf_counter()
+            fn(path)
+            times.append(time.perf_counter() - t)
+    return min(t_ours), min(t_theirs)
 
 
 def plain_arrays(sim) -> dict:
@@ -82,8 +100,8 @@ def main() -> None:
     snap, plain, rst = base / "snap.hdf5", base / "plain.hdf5", base / "restart.h5"
     arrays = plain_arrays(sim)
 
-    def h5_write():
-        with h5py.File(plain, "w") as f:
+    def h5_write(path=plain):
+        with h5py.File(path, "w") as f:
             g = f.create_group("PartType0")
             for name, a in arrays.items():
                 g.create_dataset(name, data=a)
@@ -92,8 +110,9 @@ def main() -> None:
         with h5py.File(plain, "r") as f:
             return {name: f["PartType0"][name][...] for name in arrays}
 
-    w_ours = best(lambda: sphkit.write_snapshot(snap, sim), args.repeats)
-    w_plain = best(h5_write, args.repeats)
+    w_ours, w_plain = interleaved(
+        lambda p: sphkit.write_snapshot(p, sim), h5_write, snap, plain, args.repeats
+    )
     size = snap.stat().st_size
     common = {"n": sim.n, "file_mb": round(size / 1e6, 1), "setup_s": round(setup, 2)}
     print(
@@ -129,7 +148,8 @@ def main() -> None:
     except ImportError:
         pass
     print(json.dumps(line), flush=True)
-    w_rst = best(lambda: write_restart(rst, sim, {"bench": True}), args.repeats)
+    w_rst = best(lambda p: write_restart(p, sim, {"bench": True}), args.repeats, fresh=rst)
+    rst = rst.with_name(f"restart_{args.repeats - 1}.h5")
     r_rst = best(lambda: read_restart(rst), args.repeats)
     print(
         json.dumps(

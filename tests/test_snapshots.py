@@ -160,9 +160,9 @@ def test_written_atomically(tmp_path, sedov3d):
     path = write_snapshot(tmp_path / "s.hdf5", sedov3d)
     before = path.read_bytes()
 
-    class Broken:  # a simulation whose fields fail half-way through writing
+    class Broken:  # a simulation that fails half-way through the file (after its Header)
         def __getattr__(self, name):
-            if name == "fields":
+            if name == "scheme":
                 raise RuntimeError("disk full")
             return getattr(sedov3d, name)
 

@@ -507,11 +507,22 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// A per-particle field in the caller's order.
-    pub fn caller_order<T: Copy + Default>(&self, v: &[T]) -> Vec<T> {
-        let mut out = vec![T::default(); v.len()];
-        for (i, &id) in self.id.iter().enumerate() {
-            out[id as usize] = v[i];
-        }
-        out
+    pub fn caller_order<T: Copy + Send + Sync>(&self, v: &[T]) -> Vec<T> {
+        gather(&self.caller_slots(), v)
     }
+
+    /// For each particle in the caller's order, its index in the core's order (the inverse of
+    /// `id`), to put many fields in the caller's order with [`gather`].
+    pub fn caller_slots(&self) -> Vec<u32> {
+        let mut slots = vec![0u32; self.id.len()];
+        for (i, &id) in self.id.iter().enumerate() {
+            slots[id as usize] = i as u32;
+        }
+        slots
+    }
+}
+
+/// `v[slots[k]]` for every k, in parallel.
+pub fn gather<T: Copy + Send + Sync>(slots: &[u32], v: &[T]) -> Vec<T> {
+    slots.par_iter().map(|&i| v[i as usize]).collect()
 }

@@ -6,8 +6,9 @@ use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use rayon::prelude::*;
 use sphkit_core::hydro::HydroOptions;
-use sphkit_core::integrate::{InitialState, Simulation};
+use sphkit_core::integrate::{gather, InitialState, Simulation};
 use sphkit_core::space::as_points;
 use sphkit_core::{with_dim, KernelKind};
 
@@ -229,33 +230,109 @@ impl PySimulation {
         }
     }
 
-    /// Copies of the particle fields in the caller's order.
-    fn fields<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    /// Copies of the particle fields in the caller's order (gathered in parallel, without the
+    /// GIL); `width` > dim pads the rows of `pos`, `vel`, `acc` with zeros (SWIFT's (n, 3) in
+    /// 1D and 2D), and `h` is multiplied by `h_scale`.
+    #[pyo3(signature = (width=0, h_scale=1.0))]
+    fn fields<'py>(
+        &self,
+        py: Python<'py>,
+        width: usize,
+        h_scale: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
+        let pool = &self.pool;
+        let width = width.max(self.dim());
         with_sim!(&self.sim, s => {
-            let dim = self.dim();
-            let flat = |v: Vec<[f64; _]>| -> Vec<f64> { v.into_iter().flatten().collect() };
             let n = s.pos.len();
-            d.set_item("pos", state::rows(py, flat(s.caller_order(&s.pos)), n, dim)?)?;
-            d.set_item("vel", state::rows(py, flat(s.caller_order(&s.vel)), n, dim)?)?;
-            d.set_item("acc", state::rows(py, flat(s.caller_order(&s.acc)), n, dim)?)?;
-            for (name, v) in [
-                ("mass", &s.mass),
-                ("rho", &s.rho),
-                ("u", &s.u),
-                ("P", &s.pressure),
-                ("h", &s.h),
-                ("cs", &s.sound),
-                ("alpha", &s.alpha),
-                ("omega", &s.omega),
-                ("div_v", &s.div_v),
-                ("dudt", &s.dudt),
-            ] {
-                d.set_item(name, s.caller_order(v).into_pyarray(py))?;
+            let (vectors, scalars, neighbours) = py.detach(|| on_pool(pool, || {
+                let slots = s.caller_slots();
+                let vectors = [&s.pos, &s.vel, &s.acc].map(|v| gather_rows(&slots, v, width));
+                let scalars = [
+                    &s.mass, &s.rho, &s.u, &s.pressure, &s.h, &s.sound, &s.alpha, &s.omega,
+                    &s.div_v, &s.dudt,
+                ]
+                .map(|v| gather(&slots, v));
+                let mut scalars = scalars;
+                if h_scale != 1.0 {
+                    scalars[4].par_iter_mut().for_each(|h| *h *= h_scale);
+                }
+                (vectors, scalars, gather(&slots, &s.neighbours))
+            }));
+            for (name, v) in ["pos", "vel", "acc"].into_iter().zip(vectors) {
+                d.set_item(name, state::rows(py, v, n, width)?)?;
             }
-            d.set_item("neighbours", s.caller_order(&s.neighbours).into_pyarray(py))?;
+            let names = ["mass", "rho", "u", "P", "h", "cs", "alpha", "omega", "div_v", "dudt"];
+            for (name, v) in names.into_iter().zip(scalars) {
+                d.set_item(name, v.into_pyarray(py))?;
+            }
+            d.set_item("neighbours", neighbours.into_pyarray(py))?;
         });
         Ok(d)
+    }
+
+    /// For each particle in the caller's order, its row in the core's order (for `field`).
+    fn caller_slots<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<u32>> {
+        with_sim!(&self.sim, s => s.caller_slots()).into_pyarray(py)
+    }
+
+    /// One field (a key of `fields()`) in the caller's order given `caller_slots()`, gathered
+    /// without the GIL (so that a snapshot writer can gather the next field while h5py writes
+    /// this one); `width` and `h_scale` as in `fields()`.
+    #[pyo3(signature = (name, slots, width=0, h_scale=1.0))]
+    fn field<'py>(
+        &self,
+        py: Python<'py>,
+        name: &str,
+        slots: PyReadonlyArray1<'py, u32>,
+        width: usize,
+        h_scale: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let slots = slots.as_slice()?;
+        let pool = &self.pool;
+        let width = width.max(self.dim());
+        with_sim!(&self.sim, s => {
+            let n = s.pos.len();
+            if slots.len() != n || slots.iter().any(|&i| i as usize >= n) {
+                return Err(PyValueError::new_err("slots: not this simulation's caller_slots()"));
+            }
+            let vector = match name {
+                "pos" => Some(&s.pos),
+                "vel" => Some(&s.vel),
+                "acc" => Some(&s.acc),
+                _ => None,
+            };
+            if let Some(v) = vector {
+                let rows = py.detach(|| on_pool(pool, || gather_rows(slots, v, width)));
+                return Ok(state::rows(py, rows, n, width)?.into_any());
+            }
+            if name == "neighbours" {
+                let v = py.detach(|| on_pool(pool, || gather(slots, &s.neighbours)));
+                return Ok(v.into_pyarray(py).into_any());
+            }
+            let v = match name {
+                "mass" => &s.mass,
+                "rho" => &s.rho,
+                "u" => &s.u,
+                "P" => &s.pressure,
+                "h" => &s.h,
+                "cs" => &s.sound,
+                "alpha" => &s.alpha,
+                "omega" => &s.omega,
+                "div_v" => &s.div_v,
+                "dudt" => &s.dudt,
+                other => return Err(PyValueError::new_err(format!("unknown field {other:?}"))),
+            };
+            let scale = if name == "h" { h_scale } else { 1.0 };
+            let out = py.detach(|| on_pool(pool, || {
+                let mut g = gather(slots, v);
+                if scale != 1.0 {
+                    g.par_iter_mut().for_each(|x| *x *= scale);
+                }
+                g
+            }));
+            Ok(out.into_pyarray(py).into_any())
+        })
     }
 
     /// Conserved quantities now: `(time, mass, (px, py, pz), kinetic, internal)`.
@@ -309,4 +386,13 @@ impl<const D: usize> From<Simulation<D>> for AnySim {
         };
         AnySim::D3(*b.downcast::<Simulation<3>>().expect("dimension is 1, 2 or 3"))
     }
+}
+
+/// Rows `v[slots[k]]`, flattened and padded with zeros to `width >= D` columns, in parallel.
+fn gather_rows<const D: usize>(slots: &[u32], v: &[[f64; D]], width: usize) -> Vec<f64> {
+    let mut out = vec![0.0; slots.len() * width];
+    out.par_chunks_mut(width).zip(slots.par_iter()).for_each(|(o, &i)| {
+        o[..D].copy_from_slice(&v[i as usize]);
+    });
+    out
 }

@@ -144,7 +144,7 @@ def _read(f: h5py.File, path: Path, kernel: str | None, periodic: bool | None) -
     if "ids" not in fields:
         fields["ids"] = np.arange(n, dtype=np.int64)
     fields["ids"] = np.asarray(fields["ids"], dtype=np.int64)
-    if len(np.unique(fields["ids"])) != n:
+    if ours is None and len(np.unique(fields["ids"])) != n:  # sphkit writes unique IDs
         raise SnapshotError(f"{path}: PartType0/ParticleIDs are not unique")
     params, units = {}, _units(f)
     if ours is not None:

@@ -26,6 +26,7 @@ as SWIFT's are; ``/sphkit`` records the corner (``Origin``) and ``sphkit.load`` 
 
 from __future__ import annotations
 
+import concurrent.futures
 from pathlib import Path
 
 import h5py
@@ -162,42 +163,68 @@ def write_snapshot(
     params = params or {}
     dim, n = sim.dim, sim.n
     gamma = Kernel(sim.kernel, dim).gamma
-    fields = sim.fields()
-    fields["pos"] = fields["pos"] - sim.origin
-    fields["h"] = fields["h"] / gamma
-    fields["ids"] = sim.ids
-    fields["dt"] = np.full(n, sim.dt)
     periodic = sim.boxsize is not None
     box = np.zeros(3)
     if periodic:
         box[:dim] = sim.boxsize
     else:
-        box[:dim] = np.ptp(fields["pos"], axis=0) if n > 1 else 1.0
+        pos = sim._core.fields()["pos"]
+        box[:dim] = np.ptp(pos, axis=0) if n > 1 else 1.0
     real = np.float32 if precision == "single" else np.float64
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+    slots = sim._core.caller_slots()
+
+    def gather(field: str) -> np.ndarray:
+        # rows in the caller's order; positions as the core holds them (relative to the box
+        # corner); vectors padded to (n, 3); h / gamma
+        if field == "ids":
+            return sim.ids
+        if field == "dt":
+            return np.full(n, sim.dt)
+        return sim._core.field(field, slots, width=3, h_scale=1.0 / gamma)
+
+    # the next field is gathered (in Rust, without the GIL) while h5py writes this one
+    with (
+        atomic_path(path) as tmp,
+        h5py.File(tmp, "w") as f,
+        concurrent.futures.ThreadPoolExecutor(1) as pool,
+    ):
+        pending = [
+            (field, name, pool.submit(gather, field)) for field, (name, _) in DATASETS.items()
+        ]
         _write_metadata(f, sim, params, units, box, periodic, gamma)
         g = f["sphkit"]
         g.attrs["Version"] = _bytes(__version__)
         g.attrs["Layout version"] = _scalar(LAYOUT_VERSION, np.int32)
         g.attrs["Parameters"] = _bytes(params_toml)
         part = f.create_group("PartType0")
-        for field, (name, _) in DATASETS.items():
-            data = fields[field]
-            if field in ("pos", "vel", "acc"):
-                full = np.zeros((n, 3), dtype=np.float64 if field == "pos" else real)
-                full[:, :dim] = data
-                data = full
-            elif field == "ids":
+        for field, name, future in pending:
+            data = future.result()
+            if field == "ids":
                 data = np.asarray(data, dtype=np.int64)
             elif field == "neighbours":
-                data = np.asarray(data, dtype=np.int32)
-            else:
+                data = data.view(np.int32) if data.dtype == np.uint32 else data
+            elif field != "pos":
                 data = np.asarray(data, dtype=real)
             ds = part.create_dataset(name, data=data)
-            for key, value in dataset_attrs(field, dim, units).items():
-                ds.attrs[key] = value
+            _set_attrs(ds, dataset_attrs(field, dim, units))
         part.attrs["NumberOfParticles"] = _scalar(n, np.int64)
     return Path(path)
+
+
+def _set_attrs(obj, attrs: dict) -> None:
+    """Attributes through h5py's low-level API (half the time of ``obj.attrs[...] = ...``,
+    which matters for 16 datasets of 13 attributes in every snapshot)."""
+    for key, value in attrs.items():
+        value = np.asarray(value)
+        if value.dtype.kind == "S":
+            tid = h5py.h5t.C_S1.copy()
+            tid.set_size(max(value.itemsize, 1))
+        else:
+            tid = h5py.h5t.py_create(value.dtype, logical=True)
+        space = (
+            h5py.h5s.create_simple(value.shape) if value.shape else h5py.h5s.create(h5py.h5s.SCALAR)
+        )
+        h5py.h5a.create(obj.id, key.encode(), tid, space).write(np.ascontiguousarray(value))
 
 
 def _write_metadata(f, sim, params, units, box, periodic, gamma) -> None:
