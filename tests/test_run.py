@@ -122,6 +122,12 @@ def test_statistics_log_and_snapshot_times(tmp_path):
     assert len(list((out / "restart").glob("restart_*.h5"))) == 3  # keep = 3
 
 
+def no_wall(path: Path) -> list[dict]:
+    """The rows of a statistics.csv without the wall-clock column."""
+    with open(path) as f:
+        return [{k: v for k, v in row.items() if k != "wall_seconds"} for row in csv.DictReader(f)]
+
+
 def test_interrupted_and_restarted_run_is_bitwise_identical(tmp_path):
     """SIGINT after 7 steps, then --restart: every snapshot and the statistics (but the wall
     clock column) equal the uninterrupted run's byte for byte."""
@@ -139,8 +145,7 @@ def test_interrupted_and_restarted_run_is_bitwise_identical(tmp_path):
     assert names == sorted(p.name for p in (b / "out").glob("snapshot_*.hdf5")) and len(names) == 5
     for name in names:
         assert (a / "out" / name).read_bytes() == (b / "out" / name).read_bytes(), name
-    strip = lambda p: [line.rsplit(",", 1)[0] for line in p.read_text().splitlines()]  # noqa: E731
-    assert strip(a / "out/statistics.csv") == strip(b / "out/statistics.csv")
+    assert no_wall(a / "out/statistics.csv") == no_wall(b / "out/statistics.csv")
     print(f"\n{len(names)} snapshots bitwise identical after a SIGINT at step 7 and --restart")
 
 

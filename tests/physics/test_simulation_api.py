@@ -298,3 +298,20 @@ def test_negative_corrector_iterations_is_value_error():
 def test_non_positive_dt_max_is_value_error():
     with pytest.raises(ValueError, match=r"dt_max"):
         small_tube().step(-1.0)
+
+
+def test_particle_timesteps_and_bins():
+    """The global step is the smallest particle step; the bin histogram counts every particle,
+    and the block-step share of updates lies in (0, n]."""
+    from sphkit.sim.statistics import block_share
+
+    sim = sphkit.problems.sedov(dim=2, n=16)
+    sim.run(2e-3, progress=False)
+    dts = sim.particle_timesteps()
+    assert dts.shape == (sim.n,) and dts.min() == sim.dt
+    hist = sim._core.bin_histogram()
+    assert hist.sum() == sim.n and hist[-1] >= 1
+    share = block_share(hist)
+    assert 0 < share <= sim.n
+    # the hot centre takes the shortest steps: far fewer updates than particles
+    assert share < 0.5 * sim.n, share

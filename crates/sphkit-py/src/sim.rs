@@ -335,6 +335,22 @@ impl PySimulation {
         })
     }
 
+    /// Particles per time bin if each took its own step (see `Simulation::bin_histogram` in the
+    /// core): bin 0 holds the longest steps, the last bin the global step's.
+    fn bin_histogram<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<u64>> {
+        let pool = &self.pool;
+        let sim = &self.sim;
+        py.detach(|| on_pool(pool, || with_sim!(sim, s => s.bin_histogram()))).into_pyarray(py)
+    }
+
+    /// Each particle's own time step, in the caller's order.
+    fn particle_timesteps<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        let pool = &self.pool;
+        let sim = &self.sim;
+        py.detach(|| on_pool(pool, || with_sim!(sim, s => s.caller_order(&s.particle_timesteps()))))
+            .into_pyarray(py)
+    }
+
     /// Conserved quantities now: `(time, mass, (px, py, pz), kinetic, internal)`.
     fn last_diagnostics(&self) -> (f64, f64, [f64; 3], f64, f64) {
         with_sim!(&self.sim, s => {

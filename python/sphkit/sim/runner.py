@@ -22,7 +22,7 @@ from ..io.atomic import atomic_path
 from ..io.restart import RestartError, read_restart, write_restart
 from ..io.swift import write_snapshot
 from .progress import progress_bar
-from .statistics import Log, Statistics, diagnostics_row
+from .statistics import Log, Statistics, block_share, diagnostics_row
 
 RESTART_DIR = "restart"
 
@@ -201,7 +201,7 @@ class Runner:
             "cpu": 0.0,
             "energy0": d[3] + d[4],
             "updates0": sim.updates,
-            "restart_count": 0,
+            "block_updates": 0.0,
         }
         return sim, driver
 
@@ -290,9 +290,10 @@ class Runner:
                 taken += 1
                 if taken == self.stop_after_steps:
                     signal.raise_signal(signal.SIGINT)
-                stats.append(
-                    diagnostics_row(sim, sim.time - t_before, _time.perf_counter() - wall0)
-                )
+                hist = sim._core.bin_histogram()
+                driver["block_updates"] += block_share(hist)
+                wall = _time.perf_counter() - wall0
+                stats.append(diagnostics_row(sim, sim.time - t_before, wall, hist))
                 bar.show(sim.time, sim.steps, sim.dt)
                 if index < len(times) and sim.time >= target:
                     snapshot(index)
@@ -325,8 +326,9 @@ class Runner:
         updates = sim.updates - driver["updates0"]
         cpu, wall = driver["cpu"], driver["wall"]
         per = cpu / updates * 1e6 if updates else float("nan")
+        block = driver.get("block_updates", 0.0)
         return (
             f"done: t = {sim.time:.6g}, {sim.steps} steps, {updates} particle updates, "
             f"wall {wall:.1f} s, CPU {cpu:.1f} s, {per:.2f} us CPU per particle update, "
-            f"energy error {err:+.2e}"
+            f"energy error {err:+.2e}; block time steps would need ~{block:.3g} updates"
         )

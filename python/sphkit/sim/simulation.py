@@ -241,6 +241,11 @@ class Simulation:
         f["pos"] = f["pos"] + self.origin
         return f
 
+    def particle_timesteps(self) -> np.ndarray:
+        """Each particle's own time step (Courant, force and energy criteria), caller's order;
+        the global step is their minimum."""
+        return self._core.particle_timesteps()
+
     def diagnostics(self) -> dict:
         """Conserved quantities after every step: ``time``, ``mass``, ``momentum`` (steps, 3),
         ``kinetic``, ``internal``, ``total`` energy."""

@@ -23,11 +23,20 @@ COLUMNS = (
     "momentum_z",
     "mass",
     "wall_seconds",
+    "bins",
 )
 
 
-def diagnostics_row(sim, dt: float, wall: float) -> list:
-    """A row of :data:`COLUMNS` for the state of ``sim`` now."""
+def block_share(hist) -> float:
+    """The share of particle updates that block (power-of-two) time steps would need, relative
+    to a global step, for a histogram of particles per bin (the last bin the global step's)."""
+    deepest = len(hist) - 1
+    return float(sum(int(c) * 2.0 ** (k - deepest) for k, c in enumerate(hist)))
+
+
+def diagnostics_row(sim, dt: float, wall: float, hist) -> list:
+    """A row of :data:`COLUMNS` for the state of ``sim`` now; ``hist`` its bin histogram
+    (``bins``: particles per time bin, longest steps first, space-separated)."""
     time, mass, momentum, kinetic, internal = sim._core.last_diagnostics()
     return [
         sim.steps,
@@ -41,6 +50,7 @@ def diagnostics_row(sim, dt: float, wall: float) -> list:
         *momentum,
         mass,
         wall,
+        " ".join(str(int(c)) for c in hist),
     ]
 
 

@@ -1,0 +1,133 @@
+//! Evaluating the right-hand sides: the tree rebuilt on the drifted positions (every array put
+//! in its order), the density loop (h-rho iteration, div v, curl v), the equation of state and
+//! the force loop.
+
+use super::Simulation;
+use crate::error::{Result, SphError};
+use crate::hydro::density::density_loop;
+use crate::hydro::force::{force_loop, ForceInput};
+use crate::hydro::viscosity::{balsara, switch_rate};
+use crate::kernel::{with_kernel, Kernel};
+use crate::smoothing::HRhoOptions;
+use crate::tree::{KdTree, DEFAULT_LEAFSIZE};
+use rayon::prelude::*;
+use std::time::Instant;
+
+impl<const D: usize> Simulation<D> {
+    /// Rebuild the tree on the current positions and put every array in its order.
+    pub(super) fn rebuild(&mut self) -> Result<()> {
+        let t = Instant::now();
+        let tree =
+            KdTree::new(&self.pos, self.boxsize(), DEFAULT_LEAFSIZE).map_err(|e| match e {
+                SphError::InvalidArgument { reason, .. } => SphError::invalid(
+                    "pos",
+                    format!("particle positions became invalid at t = {}: {reason}", self.time),
+                ),
+                other => other,
+            })?;
+        let perm: Vec<usize> = tree.permutation().iter().map(|&p| p as usize).collect();
+        fn reorder<T: Copy + Send + Sync>(v: &mut Vec<T>, perm: &[usize]) {
+            *v = perm.par_iter().map(|&p| v[p]).collect();
+        }
+        reorder(&mut self.id, &perm);
+        self.pos = tree.points().to_vec();
+        reorder(&mut self.vel, &perm);
+        reorder(&mut self.mass, &perm);
+        reorder(&mut self.u, &perm);
+        reorder(&mut self.h, &perm);
+        reorder(&mut self.alpha, &perm);
+        reorder(&mut self.acc, &perm);
+        reorder(&mut self.dudt, &perm);
+        reorder(&mut self.dalpha, &perm);
+        self.tree = tree;
+        self.timing.tree += t.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Densities, pressures and forces at the current positions with velocities `vel` and
+    /// energies `u` (predicted to the current time).
+    pub(super) fn evaluate(&mut self, vel: &[[f64; D]], u: &[f64]) -> Result<()> {
+        with_kernel!(self.kernel, K => {
+            self.density_with::<K>(vel)?;
+            self.forces_with::<K>(vel, u)
+        })
+    }
+
+    /// Forces only (densities unchanged), for the corrector iterations.
+    pub(super) fn forces(&mut self, vel: &[[f64; D]], u: &[f64]) -> Result<()> {
+        with_kernel!(self.kernel, K => self.forces_with::<K>(vel, u))
+    }
+
+    fn density_with<K: Kernel>(&mut self, vel: &[[f64; D]]) -> Result<()> {
+        let t = Instant::now();
+        let hopts = HRhoOptions { eta: self.opts.eta, tol: self.opts.h_tol, max_iter: 100 };
+        let dens = density_loop::<K, D>(&self.tree, &self.mass, vel, &self.h, &hopts);
+        let count = dens.iter().filter(|d| !d.converged).count();
+        if count > 0 {
+            let indices: Vec<usize> = dens
+                .iter()
+                .zip(&self.id)
+                .filter(|(d, _)| !d.converged)
+                .map(|(_, &id)| id as usize)
+                .take(10)
+                .collect();
+            return Err(SphError::NotConverged { count, indices });
+        }
+        let h_new: Vec<f64> = dens.iter().map(|d| d.h).collect();
+        crate::particles::check_support_in_box(&self.tree, &h_new, K::SUPPORT)?;
+        for (i, d) in dens.iter().enumerate() {
+            self.h[i] = d.h;
+            self.rho[i] = d.rho;
+            self.omega[i] = d.omega;
+            self.div_v[i] = d.div_v;
+            self.curl_v[i] = d.curl_v;
+            self.neighbours[i] = d.neighbours;
+        }
+        self.timing.density += t.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    fn forces_with<K: Kernel>(&mut self, vel: &[[f64; D]], u: &[f64]) -> Result<()> {
+        let t = Instant::now();
+        let eos = self.eos;
+        for i in 0..self.pos.len() {
+            self.pressure[i] = eos.pressure(self.rho[i], u[i]);
+            self.sound[i] = eos.sound_speed(u[i]);
+        }
+        let alpha_eff: Vec<f64> = (0..self.pos.len())
+            .map(|i| {
+                let f = if self.opts.balsara {
+                    balsara(self.div_v[i], self.curl_v[i], self.sound[i], self.h[i])
+                } else {
+                    1.0
+                };
+                self.alpha[i] * f
+            })
+            .collect();
+        let support_h: Vec<f64> = self.h.iter().map(|h| K::SUPPORT * h).collect();
+        let node_reach = self.tree.node_max(&support_h);
+        self.timing.integrate += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let input = ForceInput {
+            mass: &self.mass,
+            vel,
+            u,
+            h: &self.h,
+            rho: &self.rho,
+            omega: &self.omega,
+            pressure: &self.pressure,
+            sound: &self.sound,
+            alpha: &alpha_eff,
+        };
+        let forces = force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach);
+        for (i, f) in forces.iter().enumerate() {
+            self.acc[i] = f.acc;
+            self.dudt[i] = f.dudt;
+            self.v_sig[i] = f.v_sig;
+            self.dalpha[i] =
+                switch_rate(&self.opts, self.alpha[i], self.div_v[i], self.sound[i], self.h[i]);
+        }
+        self.timing.force += t.elapsed().as_secs_f64();
+        Ok(())
+    }
+}

@@ -1,0 +1,126 @@
+//! The kick-drift-kick leapfrog with a global time step (Monaghan 1992, ARA&A 30, 543, Sec. 10;
+//! P12 Sec. 2.5; Price et al. 2018, PASA 35, e031, Sec. 2.3): half kick, drift, forces at the
+//! new positions with v and u predicted, half kick, optional corrector.
+
+use super::Simulation;
+use crate::error::{Result, SphError};
+use rayon::prelude::*;
+use std::time::Instant;
+
+impl<const D: usize> Simulation<D> {
+    /// One kick-drift-kick step of length `min(dt, dt_max)`.
+    pub fn step(&mut self, dt_max: f64) -> Result<()> {
+        let dt = self.dt.min(dt_max);
+        if dt.is_nan() || dt <= 0.0 || dt.is_infinite() {
+            return Err(SphError::TimestepTooSmall { dt, time: self.time });
+        }
+        let t0 = Instant::now();
+        let half = 0.5 * dt;
+        // kick: v^{n+1/2} = v^n + dt/2 a^n, same for u and alpha
+        self.kick(half);
+        // drift: x^{n+1} = x^n + dt v^{n+1/2}
+        let periodic = self.periodic;
+        self.pos.par_iter_mut().zip(self.vel.par_iter()).for_each(|(x, v)| {
+            for a in 0..D {
+                x[a] += dt * v[a];
+            }
+            if let Some(p) = &periodic {
+                p.wrap(x);
+            }
+        });
+        self.timing.integrate += t0.elapsed().as_secs_f64();
+        self.rebuild()?;
+        // predict v and u to the end of the step for the force evaluation
+        let t1 = Instant::now();
+        let mut vel_pred: Vec<[f64; D]> = self
+            .vel
+            .par_iter()
+            .zip(self.acc.par_iter())
+            .map(|(v, a)| std::array::from_fn(|k| v[k] + half * a[k]))
+            .collect();
+        let mut u_pred: Vec<f64> =
+            self.u.par_iter().zip(self.dudt.par_iter()).map(|(u, du)| u + half * du).collect();
+        self.timing.integrate += t1.elapsed().as_secs_f64();
+        self.evaluate(&vel_pred, &u_pred)?;
+        let t2 = Instant::now();
+        let (v_half, u_half, alpha_half) = (self.vel.clone(), self.u.clone(), self.alpha.clone());
+        // kick: v^{n+1} = v^{n+1/2} + dt/2 a^{n+1}
+        self.kick(half);
+        self.timing.integrate += t2.elapsed().as_secs_f64();
+        // corrector: the forces depend on v and u (viscosity, conductivity, energy equation), so
+        // re-evaluate them with the corrected v, u while the prediction was off by more than
+        // corrector_tol (relative to the largest signal speed and to u) (Price et al. 2018, Sec. 2.3.4)
+        for _ in 0..self.opts.corrector_iterations {
+            if self.prediction_error(&vel_pred, &u_pred) <= self.opts.corrector_tol {
+                break;
+            }
+            let (vp, up) = (self.vel.clone(), self.u.clone());
+            self.vel.clone_from(&v_half);
+            self.u.clone_from(&u_half);
+            self.alpha.clone_from(&alpha_half);
+            self.forces(&vp, &up)?;
+            self.kick(half);
+            vel_pred = vp;
+            u_pred = up;
+        }
+        let t2 = Instant::now();
+        self.time += dt;
+        self.steps += 1;
+        self.updates += self.pos.len() as u64;
+        self.dt = self.timestep()?;
+        self.log.push(self.diagnostics());
+        self.timing.integrate += t2.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Advance to `t_end` (the last step is shortened to land on it), at most `max_steps` steps;
+    /// returns the steps taken.
+    pub fn advance_to(&mut self, t_end: f64, max_steps: u64) -> Result<u64> {
+        let mut taken = 0;
+        while self.time < t_end && taken < max_steps {
+            let remaining = t_end - self.time;
+            // avoid a sliver of a last step
+            let dt_max = if remaining < 1.5 * self.dt && remaining > self.dt {
+                0.5 * remaining
+            } else {
+                remaining
+            };
+            self.step(dt_max)?;
+            if t_end - self.time < 1e-12 * t_end.abs().max(1.0) {
+                self.time = t_end;
+            }
+            taken += 1;
+        }
+        Ok(taken)
+    }
+
+    fn kick(&mut self, half: f64) {
+        let (amin, amax) = (self.opts.alpha_min, self.opts.alpha_max);
+        self.vel.par_iter_mut().zip(self.acc.par_iter()).for_each(|(v, a)| {
+            for k in 0..D {
+                v[k] += half * a[k];
+            }
+        });
+        self.u.par_iter_mut().zip(self.dudt.par_iter()).for_each(|(u, du)| *u += half * du);
+        if self.opts.switch {
+            self.alpha
+                .par_iter_mut()
+                .zip(self.dalpha.par_iter())
+                .for_each(|(a, da)| *a = (*a + half * da).clamp(amin, amax));
+        }
+    }
+
+    /// Largest mismatch between the predicted and the corrected state: `|v - v_pred| / v_sig,max`
+    /// and `|u - u_pred| / u`.
+    fn prediction_error(&self, vel_pred: &[[f64; D]], u_pred: &[f64]) -> f64 {
+        let vmax = self.v_sig.iter().fold(0.0f64, |m, &v| m.max(v)).max(1e-300);
+        (0..self.pos.len())
+            .into_par_iter()
+            .map(|i| {
+                let dv2: f64 = (0..D).map(|a| (self.vel[i][a] - vel_pred[i][a]).powi(2)).sum();
+                let du = (self.u[i] - u_pred[i]).abs() / self.u[i].abs().max(1e-300);
+                (dv2.sqrt() / vmax).max(du)
+            })
+            .reduce(|| 0.0, f64::max)
+    }
+}
