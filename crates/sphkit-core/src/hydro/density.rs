@@ -41,25 +41,43 @@ struct Buffers<const D: usize> {
 }
 
 /// Density, smoothing length, Omega, div v and |curl v| of every particle (tree order), the
-/// h-rho iteration starting from `h_prev`; `vel` is the velocity to differentiate.
+/// h-rho iteration starting from `h_prev`; `vel` is the velocity to differentiate. With
+/// `active`, only the particles marked true are computed (leaves without one are skipped); the
+/// others' entries are left at their default (and `converged`).
 pub fn density_loop<K: Kernel, const D: usize>(
     tree: &KdTree<D>,
     mass: &[f64],
     vel: &[[f64; D]],
     h_prev: &[f64],
     opts: &HRhoOptions,
+    active: Option<&[bool]>,
 ) -> Vec<DensityOut> {
-    let mut out = vec![DensityOut::default(); tree.len()];
+    let skipped = DensityOut { converged: true, ..DensityOut::default() };
+    let mut out = vec![skipped; tree.len()];
     let slices = tree.leaf_slices(&mut out);
     let pts = tree.points();
+    let is_active = |i: usize| match active {
+        None => true,
+        Some(a) => a[i],
+    };
     with_metric!(tree, metric => {
         slices.into_par_iter().enumerate().for_each_init(Buffers::default, |b, (li, outs)| with_avx2(#[inline(always)] || {
             let leaf = tree.first_leaf() + li;
             let nd = tree.nodes()[leaf];
             let range = nd.start as usize..nd.end as usize;
-            let reach = range.clone().map(|i| CACHE_GROWTH * K::SUPPORT * h_prev[i]).fold(0.0, f64::max);
+            if !range.clone().any(is_active) {
+                return;
+            }
+            let reach = range
+                .clone()
+                .filter(|&i| is_active(i))
+                .map(|i| CACHE_GROWTH * K::SUPPORT * h_prev[i])
+                .fold(0.0, f64::max);
             tree.near_scan_collect(metric, leaf, reach, None, &mut b.near);
             for (o, i) in outs.iter_mut().zip(range) {
+                if !is_active(i) {
+                    continue;
+                }
                 let x = &pts[i];
                 let radius = CACHE_GROWTH * K::SUPPORT * h_prev[i];
                 b.cache.clear();

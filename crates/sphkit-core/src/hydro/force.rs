@@ -101,17 +101,24 @@ fn pair<K: Kernel, const D: usize>(
 }
 
 /// Accelerations, du/dt and signal velocities of every particle (tree order).
-/// `node_reach` is the tree's per-node largest support radius ([`KdTree::node_max`]).
+/// `node_reach` is the tree's per-node largest support radius ([`KdTree::node_max`]). With
+/// `active`, only the particles marked true are computed (from all their neighbours, active or
+/// not); the others' entries stay zero.
 pub fn force_loop<K: Kernel, const D: usize>(
     tree: &KdTree<D>,
     input: &ForceInput<'_, D>,
     opts: &HydroOptions,
     node_reach: &[f64],
+    active: Option<&[bool]>,
 ) -> Vec<ForceOut<D>> {
     let mut out = vec![ForceOut::default(); tree.len()];
     let slices = tree.leaf_slices(&mut out);
     let pts = tree.points();
     let h = input.h;
+    let is_active = |i: usize| match active {
+        None => true,
+        Some(a) => a[i],
+    };
     with_metric!(tree, metric => {
         slices.into_par_iter().enumerate().for_each_init(
             NearScan::default,
@@ -119,8 +126,14 @@ pub fn force_loop<K: Kernel, const D: usize>(
                 let leaf = tree.first_leaf() + li;
                 let nd = tree.nodes()[leaf];
                 let range = nd.start as usize..nd.end as usize;
+                if !range.clone().any(is_active) {
+                    return;
+                }
                 tree.near_scan_collect(metric, leaf, node_reach[leaf], Some(node_reach), near);
                 for (o, i) in outs.iter_mut().zip(range) {
+                    if !is_active(i) {
+                        continue;
+                    }
                     let x = &pts[i];
                     let hi = K::SUPPORT * h[i];
                     o.v_sig = input.sound[i];

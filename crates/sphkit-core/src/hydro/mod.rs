@@ -14,6 +14,9 @@ pub mod density;
 pub mod force;
 pub mod viscosity;
 
+#[cfg(test)]
+mod tests;
+
 use crate::error::{Result, SphError};
 
 /// Scheme options; each default is declared once, here, beside its documentation.

@@ -61,7 +61,7 @@ impl<const D: usize> Simulation<D> {
     fn density_with<K: Kernel>(&mut self, vel: &[[f64; D]]) -> Result<()> {
         let t = Instant::now();
         let hopts = HRhoOptions { eta: self.opts.eta, tol: self.opts.h_tol, max_iter: 100 };
-        let dens = density_loop::<K, D>(&self.tree, &self.mass, vel, &self.h, &hopts);
+        let dens = density_loop::<K, D>(&self.tree, &self.mass, vel, &self.h, &hopts, None);
         let count = dens.iter().filter(|d| !d.converged).count();
         if count > 0 {
             let indices: Vec<usize> = dens
@@ -119,7 +119,7 @@ impl<const D: usize> Simulation<D> {
             sound: &self.sound,
             alpha: &alpha_eff,
         };
-        let forces = force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach);
+        let forces = force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach, None);
         for (i, f) in forces.iter().enumerate() {
             self.acc[i] = f.acc;
             self.dudt[i] = f.dudt;

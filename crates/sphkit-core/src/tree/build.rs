@@ -33,6 +33,16 @@ pub(super) fn build<const D: usize>(
     KdTree { points: sorted, cols, slots, perm, nodes, first_leaf, periodic }
 }
 
+/// The same tree over moved points (given in tree order): node ranges and the permutation kept,
+/// bounding boxes and coordinate columns recomputed, so every query stays exact.
+pub(super) fn refit<const D: usize>(tree: &mut KdTree<D>, points: &[[f64; D]]) {
+    let depth = (tree.first_leaf + 1).trailing_zeros();
+    tree.points.clear();
+    tree.points.extend_from_slice(points);
+    tree.nodes = node_boxes(&tree.points, depth);
+    tree.cols = columns(&tree.points, &tree.nodes[tree.first_leaf..], tree.slots);
+}
+
 /// Reorder the records so that each of the `2^levels` leaves owns a contiguous, balanced range.
 fn partition<const D: usize>(records: &mut [([f64; D], u32)], levels: u32) {
     if levels == 0 || records.len() <= 1 {

@@ -92,6 +92,34 @@ impl<const D: usize> KdTree<D> {
         Ok(build::build(points, periodic, leafsize))
     }
 
+    /// Move the points (new coordinates in tree order, e.g. after a drift) without rebuilding:
+    /// the nodes keep their points and get new bounding boxes, so queries stay exact but slow
+    /// down as the boxes grow and overlap ([`KdTree::leaf_volume`] measures it). O(n), no sort.
+    pub fn refit(&mut self, points: &[[f64; D]]) -> Result<()> {
+        if points.len() != self.points.len() {
+            return Err(SphError::invalid(
+                "points",
+                format!("has {} rows but the tree holds {}", points.len(), self.points.len()),
+            ));
+        }
+        check_finite(points, "points")?;
+        if let Some(p) = &self.periodic {
+            p.check_inside(points, "points")?;
+        }
+        build::refit(self, points);
+        Ok(())
+    }
+
+    /// Sum of the leaves' bounding-box volumes (lengths in 1D, areas in 2D): grows when moved
+    /// points ([`KdTree::refit`]) spread the leaves, a measure of when to rebuild.
+    pub fn leaf_volume(&self) -> f64 {
+        self.nodes[self.first_leaf..]
+            .iter()
+            .filter(|n| n.end > n.start)
+            .map(|n| (0..D).map(|a| n.hi[a] - n.lo[a]).product::<f64>())
+            .sum()
+    }
+
     /// Number of points.
     pub fn len(&self) -> usize {
         self.points.len()

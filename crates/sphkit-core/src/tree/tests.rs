@@ -338,3 +338,54 @@ fn ball_of_arbitrary_queries_matches_brute_force() {
         }
     }
 }
+
+/// A refitted tree over moved points answers exactly like a tree built on them.
+fn check_refit<const D: usize>(pts: &[[f64; D]], boxsize: Option<[f64; D]>, shift: f64, seed: u64) {
+    let mut tree = KdTree::new(pts, boxsize, 8).unwrap();
+    // move every point by up to `shift` per axis (a drift), wrapping into the box
+    let mut state = seed;
+    let mut next = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut moved_tree: Vec<[f64; D]> = tree.points().to_vec();
+    for p in moved_tree.iter_mut() {
+        for a in 0..D {
+            p[a] += shift * (2.0 * next() - 1.0);
+        }
+        if let Some(b) = boxsize {
+            Periodic::new(b).unwrap().wrap(p);
+        }
+    }
+    let mut moved = vec![[0.0; D]; pts.len()];
+    for (t, &c) in tree.permutation().iter().enumerate() {
+        moved[c as usize] = moved_tree[t];
+    }
+    let before = tree.leaf_volume();
+    tree.refit(&moved_tree).unwrap();
+    assert!(tree.leaf_volume() >= 0.0 && before > 0.0);
+    let fresh = KdTree::new(&moved, boxsize, 8).unwrap();
+    let (n, k) = (pts.len(), 10);
+    let (mut d1, mut i1) = (vec![0.0; n * k], vec![0i64; n * k]);
+    let (mut d2, mut i2) = (vec![0.0; n * k], vec![0i64; n * k]);
+    tree.knn(Queries::Points(&moved), k, &mut d1, &mut i1).unwrap();
+    fresh.knn(Queries::Points(&moved), k, &mut d2, &mut i2).unwrap();
+    assert_eq!(i1, i2);
+    assert_eq!(d1, d2);
+    assert!(tree.refit(&moved_tree[1..]).is_err());
+}
+
+#[test]
+fn refit_after_a_drift_is_exact() {
+    let pts: Vec<[f64; 3]> = (0..2000)
+        .map(|i| {
+            let f = i as f64;
+            [(f * 0.618034).fract(), (f * 0.414214).fract(), (f * 0.732051).fract()]
+        })
+        .collect();
+    check_refit(&pts, None, 0.05, 1);
+    check_refit(&pts, Some([1.0; 3]), 0.05, 2);
+    check_refit(&pts, Some([1.0; 3]), 0.4, 3); // far: boxes overlap, answers still exact
+    let line: Vec<[f64; 1]> = (0..500).map(|i| [(i as f64 * 0.618034).fract()]).collect();
+    check_refit(&line, Some([1.0]), 0.1, 4);
+}
