@@ -7,7 +7,8 @@
 //!
 //! What each side does, so the numbers can be read fairly:
 //! - build: sphkit copies and permutes the points into a balanced tree; kiddo builds its
-//!   immutable tree with parallel construction.
+//!   immutable tree with parallel construction; `sphkit_refit` moves the points of a built tree
+//!   (new boxes and columns, no sort), what individual time steps do between rebuilds.
 //! - kNN: sphkit writes sorted distances (not squared) and caller's indices into preallocated
 //!   `n * k` arrays, ties by index; `own` queries the tree's points in tree order (its fast path,
 //!   what `KDTree.query()` does), `points` queries them in the caller's order. kiddo returns a
@@ -61,6 +62,13 @@ fn bench_build(c: &mut Criterion) {
     g.sample_size(10).throughput(Throughput::Elements(N as u64));
     g.bench_function(BenchmarkId::new("sphkit", N), |b| b.iter(|| sphkit_tree(black_box(&points))));
     g.bench_function(BenchmarkId::new("kiddo", N), |b| b.iter(|| kiddo_tree(black_box(&points))));
+    // refit: the same tree over slightly moved points (a drift), instead of a rebuild
+    let mut tree = sphkit_tree(&points);
+    let moved: Vec<[f64; 3]> =
+        tree.points().iter().map(|p| p.map(|x| (x + 1e-4).clamp(0.0, 1.0))).collect();
+    g.bench_function(BenchmarkId::new("sphkit_refit", N), |b| {
+        b.iter(|| tree.refit(black_box(&moved)).unwrap())
+    });
     g.finish();
 }
 
