@@ -202,6 +202,13 @@ def test_output_folder_is_protected(tmp_path):
         assert r.returncode == 2 and message in r.stderr, r.stderr
     r = cli("run", "p.toml", "--restart", "--overwrite", cwd=tmp_path)
     assert r.returncode == 2 and "exclude each other" in r.stderr
+    # a run killed mid-write leaves a temporary file beside the complete ones: removed on restart
+    stale = tmp_path / "out" / ".snapshot_0002.hdf5.abc123.tmp"
+    stale.write_bytes(b"half a snapshot")
+    r = cli("run", "p.toml", "--restart", "--quiet", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert not stale.exists()
+    assert (tmp_path / "out" / "snapshot_0000.hdf5").exists()
 
 
 def test_restart_refusals(tmp_path):

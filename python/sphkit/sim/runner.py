@@ -66,6 +66,10 @@ def check_output(params: dict, restart: bool, overwrite: bool) -> Path:
         probe.unlink()
     except OSError as exc:
         raise RunError(f"[run] output_dir: cannot write to {output} ({exc.strerror})") from None
+    # temporary files of a run killed while writing (atomic writes rename only complete files)
+    for folder in (output, output / RESTART_DIR):
+        for stale in folder.glob(".*.tmp"):
+            stale.unlink()
     existing = output_files(output, basename)
     if restart:
         return output
