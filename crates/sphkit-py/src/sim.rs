@@ -91,6 +91,16 @@ fn thread_pool(threads: usize) -> PyResult<Option<rayon::ThreadPool>> {
         .map_err(|e| PyValueError::new_err(format!("threads: cannot start {threads}: {e}")))
 }
 
+/// The kernel, the scheme options and the thread pool of a new simulation.
+fn settings(
+    kernel: &str,
+    opts: Option<&Bound<'_, PyDict>>,
+    threads: usize,
+) -> PyResult<(KernelKind, HydroOptions, Option<rayon::ThreadPool>)> {
+    let kernel = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
+    Ok((kernel, options(opts)?, thread_pool(threads)?))
+}
+
 /// Run `f` on `pool` (or the global pool).
 fn on_pool<T: Send>(pool: &Option<rayon::ThreadPool>, f: impl FnOnce() -> T + Send) -> T {
     match pool {
@@ -116,9 +126,7 @@ impl PySimulation {
         opts: Option<&Bound<'_, PyDict>>,
         threads: usize,
     ) -> PyResult<Self> {
-        let kernel = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
-        let opts = options(opts)?;
-        let pool = thread_pool(threads)?;
+        let (kernel, opts, pool) = settings(kernel, opts, threads)?;
         let (_, dim) = points_shape(&pos, "pos")?;
         let (p, v, m, e) = (pos.as_slice()?, vel.as_slice()?, mass.as_slice()?, u.as_slice()?);
         let h = h.as_ref().map(|h| h.as_slice()).transpose()?;
@@ -152,9 +160,7 @@ impl PySimulation {
         opts: Option<&Bound<'_, PyDict>>,
         threads: usize,
     ) -> PyResult<Self> {
-        let kernel = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
-        let opts = options(opts)?;
-        let pool = thread_pool(threads)?;
+        let (kernel, opts, pool) = settings(kernel, opts, threads)?;
         if !(1..=3).contains(&dim) {
             return Err(PyValueError::new_err(format!("dim: must be 1, 2 or 3, got {dim}")));
         }
