@@ -4,6 +4,7 @@ gamma = 5/3, default scheme, cubic spline) on n^3 lattices, run to ``--t-end``.
 Run it (from the repository root)::
 
     ./dev bench hydro --n 32 64                  # 32^3 (~1.5 min on 2 cores) and 64^3 (~15+ min)
+    ./dev bench hydro --n 64 --timesteps individual   # block time steps
     ./dev bench hydro --n 32 --t-end 0.05
     .venv/bin/python benches/hydro.py --n 32 64 --t-end 0.1
 
@@ -20,7 +21,8 @@ One JSON line per n, printed when its run ends:
   idle cores included; the two agree when the threads are busy all the time);
 - ``timing_s`` and ``timing_frac``: ``sim.timing()`` (wall seconds in tree builds, density
   loops, force loops and the rest of the step) and their shares of wall_s;
-- ``energy_error``: largest |E_total - E_total(0)| / E_total(0) over the steps;
+- ``energy_error``: largest |E_total - E_total(0)| / E_total(0) over the steps (with individual
+  steps, between synchronisations, from the predicted v and u); ``energy_error_final`` at t_end;
   ``momentum_error``: largest |sum m v| over the steps / final sum m |v|;
 - ``peak_radius``: the centre of the radial bin (50 bins over r < 0.5) of largest mean
   density, beside ``shock_radius`` = ``sphkit.exact.sedov_shock_radius(t_end)``, and
@@ -64,10 +66,10 @@ def peak_radius(pos: np.ndarray, rho: np.ndarray) -> float:
     return float(0.5 * (edges[:-1] + edges[1:])[np.argmax(mean)])
 
 
-def run_case(n: int, t_end: float, progress: bool) -> dict:
+def run_case(n: int, t_end: float, progress: bool, timesteps: str = "global") -> dict:
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
-    sim = sphkit.problems.sedov(dim=3, n=n)
+    sim = sphkit.problems.sedov(dim=3, n=n, timesteps=timesteps)
     setup_s = time.perf_counter() - t0
     updates0 = sim.updates
     timing0 = sim.timing()
@@ -84,6 +86,7 @@ def run_case(n: int, t_end: float, progress: bool) -> dict:
     ncores = cores()
     return {
         "bench": "hydro-sedov3d",
+        "timesteps": timesteps,
         "n": n,
         "particles": sim.n,
         "t_end": sim.time,
@@ -99,6 +102,7 @@ def run_case(n: int, t_end: float, progress: bool) -> dict:
         "timing_s": {k: round(v, 3) for k, v in timing.items()},
         "timing_frac": {k: round(v / wall_s, 3) for k, v in timing.items()},
         "energy_error": float(np.max(np.abs(total - total[0])) / abs(total[0])),
+        "energy_error_final": float((total[-1] - total[0]) / abs(total[0])),
         "momentum_error": float(np.max(np.sqrt((d["momentum"] ** 2).sum(1))) / scale),
         "peak_radius": peak,
         "shock_radius": round(shock, 5),
@@ -115,11 +119,20 @@ def main(argv=None) -> None:
     parser.add_argument("--n", type=int, nargs="+", default=[32, 64], help="particles per side")
     parser.add_argument("--t-end", type=float, default=0.1, help="end time")
     parser.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    parser.add_argument(
+        "--timesteps",
+        nargs="+",
+        choices=["global", "individual"],
+        default=["global"],
+        help="time-step schemes to run (default global)",
+    )
     args = parser.parse_args(argv)
     for n in args.n:
         if n < 4:
             parser.error(f"--n: must be >= 4, got {n}")
-        print(json.dumps(run_case(n, args.t_end, progress=not args.quiet)), flush=True)
+        for scheme in args.timesteps:
+            line = run_case(n, args.t_end, progress=not args.quiet, timesteps=scheme)
+            print(json.dumps(line), flush=True)
     sys.stdout.flush()
 
 

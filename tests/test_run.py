@@ -277,3 +277,21 @@ def test_run_from_swift_layout_ic_file(tmp_path):
     assert np.array_equal(np.sort(last.fields["ids"]), np.arange(1, n * n + 1))
     assert last.boxsize == [1.0, 1.0]
     assert (np.abs(last.fields["vel"]).max()) > 0  # the hot spot pushes outward
+
+
+def test_restart_with_individual_timesteps_is_bitwise_identical(tmp_path):
+    """Interrupted in the middle of a block-step segment (bins, step ends and predictions in the
+    restart file), the restarted run ends with the uninterrupted run's snapshots, byte for byte."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    over = ['scheme.timesteps="individual"']
+    for d in (a, b):
+        d.mkdir()
+        (d / "p.toml").write_text(SEDOV2D.replace("1e-9", "1e9"))
+    Runner(a / "p.toml", over, progress=False).run()
+    stopped = Runner(b / "p.toml", over, progress=False, stop_after_steps=11).run()
+    assert stopped.sim._core.state()["blocks_running"]  # stopped inside a segment
+    Runner(b / "p.toml", over, restart=True, progress=False).run()
+    names = sorted(p.name for p in (a / "out").glob("snapshot_*.hdf5"))
+    assert len(names) == 5
+    for name in names:
+        assert (a / "out" / name).read_bytes() == (b / "out" / name).read_bytes(), name

@@ -150,9 +150,12 @@ case, out = sys.argv[1], sys.argv[2]
 if case == "sod":
     sim = sphkit.problems.sod(dim=1, n=400)
     sim.run(0.05, progress=False)
-else:
+elif case == "sedov":
     sim = sphkit.problems.sedov(dim=3, n=16)
     sim.run(0.1, progress=False, max_steps=15)
+else:  # individual time steps, into the blast's first segment and out at its end
+    sim = sphkit.problems.sedov(dim=3, n=12, timesteps="individual")
+    sim.run(0.01, progress=False)
 arrays = {"field_" + k: v for k, v in sim.fields().items()}
 arrays.update({"diag_" + k: v for k, v in sim.diagnostics().items()})
 np.savez(out, **arrays)
@@ -173,7 +176,7 @@ def _run_child(case: str, threads: int, path) -> tuple[dict, dict]:
         return meta, {k: data[k] for k in data.files}
 
 
-@pytest.mark.parametrize("case", ["sod", "sedov"])
+@pytest.mark.parametrize("case", ["sod", "sedov", "individual"])
 def test_results_identical_for_1_and_2_threads(case, tmp_path):
     meta1, arrays1 = _run_child(case, 1, tmp_path / "one.npz")
     meta2, arrays2 = _run_child(case, 2, tmp_path / "two.npz")
@@ -315,3 +318,37 @@ def test_particle_timesteps_and_bins():
     assert 0 < share <= sim.n
     # the hot centre takes the shortest steps: far fewer updates than particles
     assert share < 0.5 * sim.n, share
+
+
+# --------------------------------------------------------------------------------------------
+# individual (block) time steps: opt-in, measured against the global step
+
+
+def test_individual_timesteps_sedov_16():
+    """3D Sedov 16^3 to t = 0.05: block steps need fewer particle updates than the global step,
+    conserve momentum to round-off, put the density peak where the global step does, and keep
+    the energy error below 3e-3 (measured 1.1e-3 at t = 0.1; the global step: 9.5e-5)."""
+    t_end = 0.05
+    runs = {}
+    for mode in ("global", "individual"):
+        sim = sphkit.problems.sedov(dim=3, n=16, timesteps=mode)
+        sim.run(t_end, progress=False)
+        runs[mode] = sim
+    g, b = runs["global"], runs["individual"]
+    assert b.time == t_end and b.scheme["timesteps"] == "individual"
+    d = b.diagnostics()
+    energy = abs(d["total"][-1] / d["total"][0] - 1)
+    f = b.fields()
+    momentum = np.abs(d["momentum"][-1]).max() / np.sum(f["mass"] * np.sqrt((f["vel"] ** 2).sum(1)))
+    from sphkit.plot import sedov_peak_radius
+
+    peaks = sedov_peak_radius(g.fields()), sedov_peak_radius(f)
+    print(
+        f"\nSedov 16^3 to t = {t_end}: updates global {g.updates}, individual {b.updates} "
+        f"({g.updates / b.updates:.1f}x fewer); energy error {energy:.1e}; momentum {momentum:.1e}; "
+        f"peak {peaks[1]:.4f} (global {peaks[0]:.4f})"
+    )
+    assert b.updates < 0.6 * g.updates
+    assert energy < 3e-3
+    assert momentum < 1e-12
+    assert abs(peaks[1] - peaks[0]) <= 0.011  # within one radial bin

@@ -65,6 +65,8 @@ fn options(d: Option<&Bound<'_, PyDict>>) -> PyResult<HydroOptions> {
             "energy_floor" => o.energy_floor = v.extract()?,
             "corrector_tol" => o.corrector_tol = v.extract()?,
             "corrector_iterations" => o.corrector_iterations = v.extract()?,
+            "individual" => o.individual = v.extract()?,
+            "dt_max" => o.dt_max = v.extract()?,
             other => return Err(PyValueError::new_err(format!("unknown scheme option {other:?}"))),
         }
     }
@@ -360,7 +362,8 @@ impl PySimulation {
     /// Conserved quantities now: `(time, mass, (px, py, pz), kinetic, internal)`.
     fn last_diagnostics(&self) -> (f64, f64, [f64; 3], f64, f64) {
         with_sim!(&self.sim, s => {
-            let d = s.diagnostics();
+            // the log's last entry: with individual steps it uses the predicted v and u
+            let d = s.log.last().copied().unwrap_or_else(|| s.diagnostics());
             (d.time, d.mass, d.momentum, d.kinetic, d.internal)
         })
     }

@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from ..kernels import kernel_names
-from ..sim.simulation import SCHEME_DEFAULTS
+from ..sim.simulation import SCHEME_CHOICES, SCHEME_DEFAULTS
 
 
 class ParameterError(ValueError):
@@ -53,6 +53,7 @@ class Param:
     minimum: float | None = None
     exclusive_minimum: bool = False
     choices: tuple | None = None
+    allow_inf: bool = False
 
 
 def _positive(doc: str, default: Any = None, kind: type = float) -> Param:
@@ -80,7 +81,13 @@ def _scheme_schema() -> dict[str, Param]:
         "kernel": Param(str, "cubic_spline", "SPH kernel", choices=tuple(kernel_names())),
     }
     for key, default in SCHEME_DEFAULTS.items():
-        schema[key] = Param(type(default), default, f"scheme option {key}")
+        schema[key] = Param(
+            type(default),
+            default,
+            f"scheme option {key}",
+            choices=SCHEME_CHOICES.get(key),
+            allow_inf=isinstance(default, float) and math.isinf(default),
+        )
     return schema
 
 
@@ -212,7 +219,7 @@ def _check_value(value, p: Param, name: str):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParameterError(f"{name}: must be a number, got {value!r}")
         value = float(value)
-        if not math.isfinite(value):
+        if math.isnan(value) or (math.isinf(value) and not p.allow_inf):
             raise ParameterError(f"{name}: must be finite, got {value}")
     elif p.kind is str:
         if not isinstance(value, str):

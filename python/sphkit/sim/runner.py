@@ -152,9 +152,10 @@ class Runner:
         scheme = {k: v for k, v in self.params["scheme"].items() if k != "kernel"}
         from .. import _core
         from ..kernels import Kernel
+        from .simulation import _core_options
 
         try:
-            _core.check_scheme(scheme)
+            _core.check_scheme(_core_options(scheme))
         except ValueError as exc:
             raise P.ParameterError(f"{self.params_path}: [scheme] {exc}") from None
         kernel = self.params["scheme"].get("kernel", "cubic_spline")
@@ -289,7 +290,7 @@ class Runner:
             say = bar.write
             while sim.time < t_end and self.stop_signal is None:
                 target = times[index] if index < len(times) else t_end
-                t_before = sim.time
+                t_before, updates_before = sim.time, sim.updates
                 sim._core.advance_to(target, 1)
                 taken += 1
                 if taken == self.stop_after_steps:
@@ -297,7 +298,8 @@ class Runner:
                 hist = sim._core.bin_histogram()
                 driver["block_updates"] += block_share(hist)
                 wall = _time.perf_counter() - wall0
-                stats.append(diagnostics_row(sim, sim.time - t_before, wall, hist))
+                active = sim.updates - updates_before
+                stats.append(diagnostics_row(sim, sim.time - t_before, wall, hist, active))
                 bar.show(sim.time, sim.steps, sim.dt)
                 if index < len(times) and sim.time >= target:
                     snapshot(index)

@@ -30,7 +30,12 @@ SCHEME_DEFAULTS = {
     "energy_floor": 0.03,  # eps of the energy criterion
     "corrector_tol": 1e-3,  # re-evaluate forces while v, u predictions are off by more
     "corrector_iterations": 0,  # at most this many re-evaluations per step (0 = off)
+    "timesteps": "global",  # "global": one step for all; "individual": block steps (bins)
+    "dt_max": float("inf"),  # longest individual step (inf: up to the next output time)
 }
+
+#: Allowed values of the string options.
+SCHEME_CHOICES = {"timesteps": ("global", "individual")}
 
 
 class Simulation:
@@ -91,6 +96,7 @@ class Simulation:
         self.kernel = kernel
         options = {k: _option_value(k, v) for k, v in scheme.items()}
         self.scheme = {**SCHEME_DEFAULTS, **options}
+        options = _core_options(options)
         self.boxsize = as_boxsize(boxsize, dim)
         self.origin = _origin(origin, dim)
         vel = np.zeros_like(pos) if vel is None else as_points(vel, "vel", dim=dim)
@@ -174,7 +180,7 @@ class Simulation:
         sim.origin = np.asarray(origin, dtype=np.float64)
         sim.ids = np.asarray(ids, dtype=np.int64)
         sim._threads = _threads(threads)
-        options = {k: v for k, v in scheme.items() if k in SCHEME_DEFAULTS}
+        options = _core_options({k: v for k, v in scheme.items() if k in SCHEME_DEFAULTS})
         sim._core = _core.Simulation.from_state(
             state, sim.dim, sim.boxsize, kernel, options, sim._threads
         )
@@ -263,6 +269,14 @@ class Simulation:
         return self._core.updates
 
 
+def _core_options(options: dict) -> dict:
+    """The options as the core takes them (``timesteps`` as the flag ``individual``)."""
+    out = dict(options)
+    if "timesteps" in out:
+        out["individual"] = out.pop("timesteps") == "individual"
+    return out
+
+
 def _ids(ids, n: int) -> np.ndarray:
     """Unique integer particle IDs, one per particle (default ``0 .. n-1``)."""
     if ids is None:
@@ -286,6 +300,10 @@ def _threads(threads) -> int:
 def _option_value(name: str, value):
     """A scheme option checked against the type of its default."""
     default = SCHEME_DEFAULTS[name]
+    if isinstance(default, str):
+        if value not in SCHEME_CHOICES[name]:
+            raise ValueError(f"{name}: must be one of {SCHEME_CHOICES[name]}, got {value!r}")
+        return value
     if isinstance(default, bool):
         if not isinstance(value, (bool, np.bool_)):
             raise ValueError(f"{name}: must be True or False, got {value!r}")

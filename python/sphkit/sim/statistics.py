@@ -34,15 +34,16 @@ def block_share(hist) -> float:
     return float(sum(int(c) * 2.0 ** (k - deepest) for k, c in enumerate(hist)))
 
 
-def diagnostics_row(sim, dt: float, wall: float, hist) -> list:
-    """A row of :data:`COLUMNS` for the state of ``sim`` now; ``hist`` its bin histogram
-    (``bins``: particles per time bin, longest steps first, space-separated)."""
+def diagnostics_row(sim, dt: float, wall: float, hist, active: int) -> list:
+    """A row of :data:`COLUMNS` for the state of ``sim`` now: ``active`` particles were updated
+    in the step; ``hist`` is the bin histogram (``bins``: particles per time bin, longest steps
+    first, space-separated)."""
     time, mass, momentum, kinetic, internal = sim._core.last_diagnostics()
     return [
         sim.steps,
         time,
         dt,
-        sim.n,
+        active,
         sim.updates,
         kinetic,
         internal,

@@ -58,6 +58,10 @@ pub struct HydroOptions {
     pub corrector_tol: f64,
     /// At most this many force re-evaluations per step (default 0: off).
     pub corrector_iterations: u32,
+    /// Individual (block) time steps instead of one global step (default false).
+    pub individual: bool,
+    /// Longest step of individual time steps (default infinite: the time to the next output).
+    pub dt_max: f64,
 }
 
 impl Default for HydroOptions {
@@ -79,6 +83,8 @@ impl Default for HydroOptions {
             energy_floor: 0.03,
             corrector_tol: 1e-3,
             corrector_iterations: 0,
+            individual: false,
+            dt_max: f64::INFINITY,
         }
     }
 }
@@ -113,6 +119,9 @@ impl HydroOptions {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(SphError::invalid(name, format!("must be finite and >= 0, got {v}")));
             }
+        }
+        if !(self.dt_max > 0.0) {
+            return Err(SphError::invalid("dt_max", format!("must be > 0, got {}", self.dt_max)));
         }
         if self.alpha_min > self.alpha_max {
             return Err(SphError::invalid("alpha_min", "must not exceed alpha_max"));

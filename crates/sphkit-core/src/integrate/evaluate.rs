@@ -39,6 +39,26 @@ impl<const D: usize> Simulation<D> {
         reorder(&mut self.acc, &perm);
         reorder(&mut self.dudt, &perm);
         reorder(&mut self.dalpha, &perm);
+        if self.blocks.running {
+            // individual steps keep the inactive particles' densities, ... and their bins
+            for v in [
+                &mut self.rho,
+                &mut self.omega,
+                &mut self.pressure,
+                &mut self.sound,
+                &mut self.div_v,
+                &mut self.curl_v,
+                &mut self.v_sig,
+                &mut self.blocks.u_pred,
+            ] {
+                reorder(v, &perm);
+            }
+            reorder(&mut self.neighbours, &perm);
+            reorder(&mut self.blocks.vel_pred, &perm);
+            reorder(&mut self.blocks.ti_begin, &perm);
+            reorder(&mut self.blocks.ti_end, &perm);
+            reorder(&mut self.blocks.bin, &perm);
+        }
         self.tree = tree;
         self.timing.tree += t.elapsed().as_secs_f64();
         Ok(())
@@ -59,9 +79,22 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn density_with<K: Kernel>(&mut self, vel: &[[f64; D]]) -> Result<()> {
+        self.density_with_mask::<K>(vel, None)
+    }
+
+    fn forces_with<K: Kernel>(&mut self, vel: &[[f64; D]], u: &[f64]) -> Result<()> {
+        self.forces_with_mask::<K>(vel, u, None)
+    }
+
+    /// The density loop of the `active` particles (all: None); the others keep their values.
+    pub(super) fn density_with_mask<K: Kernel>(
+        &mut self,
+        vel: &[[f64; D]],
+        active: Option<&[bool]>,
+    ) -> Result<()> {
         let t = Instant::now();
         let hopts = HRhoOptions { eta: self.opts.eta, tol: self.opts.h_tol, max_iter: 100 };
-        let dens = density_loop::<K, D>(&self.tree, &self.mass, vel, &self.h, &hopts, None);
+        let dens = density_loop::<K, D>(&self.tree, &self.mass, vel, &self.h, &hopts, active);
         let count = dens.iter().filter(|d| !d.converged).count();
         if count > 0 {
             let indices: Vec<usize> = dens
@@ -76,6 +109,9 @@ impl<const D: usize> Simulation<D> {
         let h_new: Vec<f64> = dens.iter().map(|d| d.h).collect();
         crate::particles::check_support_in_box(&self.tree, &h_new, K::SUPPORT)?;
         for (i, d) in dens.iter().enumerate() {
+            if active.is_some_and(|a| !a[i]) {
+                continue;
+            }
             self.h[i] = d.h;
             self.rho[i] = d.rho;
             self.omega[i] = d.omega;
@@ -87,7 +123,14 @@ impl<const D: usize> Simulation<D> {
         Ok(())
     }
 
-    fn forces_with<K: Kernel>(&mut self, vel: &[[f64; D]], u: &[f64]) -> Result<()> {
+    /// The force loop of the `active` particles (all: None) with every particle's pressure and
+    /// sound speed from its (predicted) rho and `u`; the others keep their forces.
+    pub(super) fn forces_with_mask<K: Kernel>(
+        &mut self,
+        vel: &[[f64; D]],
+        u: &[f64],
+        active: Option<&[bool]>,
+    ) -> Result<()> {
         let t = Instant::now();
         let eos = self.eos;
         for i in 0..self.pos.len() {
@@ -119,8 +162,11 @@ impl<const D: usize> Simulation<D> {
             sound: &self.sound,
             alpha: &alpha_eff,
         };
-        let forces = force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach, None);
+        let forces = force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach, active);
         for (i, f) in forces.iter().enumerate() {
+            if active.is_some_and(|a| !a[i]) {
+                continue;
+            }
             self.acc[i] = f.acc;
             self.dudt[i] = f.dudt;
             self.v_sig[i] = f.v_sig;

@@ -10,6 +10,17 @@ use std::time::Instant;
 impl<const D: usize> Simulation<D> {
     /// One kick-drift-kick step of length `min(dt, dt_max)`.
     pub fn step(&mut self, dt_max: f64) -> Result<()> {
+        if self.opts.individual {
+            // one sub-step; a new segment reaches at most dt_max (or the longest own step)
+            let reach = if self.blocks.running {
+                self.blocks.t1
+            } else if dt_max.min(self.opts.dt_max).is_finite() {
+                self.time + dt_max.min(self.opts.dt_max)
+            } else {
+                self.time + self.particle_timesteps().into_iter().fold(0.0, f64::max)
+            };
+            return self.advance_blocks(reach, 1).map(|_| ());
+        }
         let dt = self.dt.min(dt_max);
         if dt.is_nan() || dt <= 0.0 || dt.is_infinite() {
             return Err(SphError::TimestepTooSmall { dt, time: self.time });
@@ -76,6 +87,18 @@ impl<const D: usize> Simulation<D> {
     /// Advance to `t_end` (the last step is shortened to land on it), at most `max_steps` steps;
     /// returns the steps taken.
     pub fn advance_to(&mut self, t_end: f64, max_steps: u64) -> Result<u64> {
+        if self.opts.individual {
+            if self.blocks.running && self.blocks.t1 > t_end {
+                return Err(SphError::invalid(
+                    "t_end",
+                    format!(
+                        "individual time steps are synchronised at t = {} next, not before",
+                        self.blocks.t1
+                    ),
+                ));
+            }
+            return self.advance_blocks(t_end, max_steps);
+        }
         let mut taken = 0;
         while self.time < t_end && taken < max_steps {
             let remaining = t_end - self.time;

@@ -21,6 +21,7 @@ use crate::space::{check_finite, Periodic};
 use crate::tree::{KdTree, DEFAULT_LEAFSIZE};
 use rayon::prelude::*;
 
+pub mod blocks;
 pub mod diagnostics;
 mod evaluate;
 mod leapfrog;
@@ -87,6 +88,8 @@ pub struct Simulation<const D: usize> {
     pub dudt: Vec<f64>,
     dalpha: Vec<f64>,
     v_sig: Vec<f64>,
+    /// Individual time steps: bins, step ends, predicted v and u.
+    pub blocks: blocks::Blocks<D>,
     /// Current time.
     pub time: f64,
     /// Time step the next step will take.
@@ -172,6 +175,7 @@ impl<const D: usize> Simulation<D> {
             dudt: vec![0.0; n],
             dalpha: vec![0.0; n],
             v_sig: vec![0.0; n],
+            blocks: blocks::Blocks::default(),
             tree,
             time: 0.0,
             dt: 0.0,

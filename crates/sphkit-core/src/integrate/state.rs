@@ -2,6 +2,7 @@
 //! in the order the core holds it, and every counter, so that a restored simulation takes the
 //! same steps, bit for bit, as the one that was saved.
 
+use super::blocks::Blocks;
 use super::{Diagnostics, Simulation, Timing};
 use crate::error::{Result, SphError};
 use crate::hydro::HydroOptions;
@@ -36,6 +37,8 @@ pub struct State<const D: usize> {
     pub log: Vec<Diagnostics>,
     /// Time split of the steps so far.
     pub timing: Timing,
+    /// Individual time steps: bins, step ends, predictions, the segment.
+    pub blocks: Blocks<D>,
 }
 
 impl<const D: usize> State<D> {
@@ -62,12 +65,12 @@ impl<const D: usize> Simulation<D> {
             updates: self.updates,
             log: self.log.clone(),
             timing: self.timing,
+            blocks: self.blocks.clone(),
         }
     }
 
     /// A simulation that continues from `state` exactly as the saved one would have: the arrays
-    /// keep their order, and the tree (used only after the next drift rebuilds it from the same
-    /// positions in the same order) is built afresh.
+    /// keep their order, and so does the tree over them.
     pub fn from_state(
         state: State<D>,
         kernel: KernelKind,
@@ -98,8 +101,24 @@ impl<const D: usize> Simulation<D> {
             }
         }
         check_finite(&state.pos, "pos")?;
+        let b = &state.blocks;
+        let m = if b.running { n } else { b.bin.len() };
+        for (name, len) in [
+            ("ti_begin", b.ti_begin.len()),
+            ("ti_end", b.ti_end.len()),
+            ("bin", b.bin.len()),
+            ("vel_pred", b.vel_pred.len()),
+            ("u_pred", b.u_pred.len()),
+        ] {
+            if len != m {
+                return Err(SphError::invalid(name, format!("has {len} entries, expected {m}")));
+            }
+        }
         let periodic = boxsize.map(Periodic::new).transpose()?;
-        let tree = KdTree::new(&state.pos, boxsize, DEFAULT_LEAFSIZE)?;
+        // the tree over the arrays in their order: node ranges depend on n only, so this is
+        // the saved simulation's tree (rebuilt or refitted), with the same neighbour order
+        let mut tree = KdTree::new(&state.pos, boxsize, DEFAULT_LEAFSIZE)?;
+        tree.refit(&state.pos)?;
         let mut s = state.scalars.into_iter();
         let mut next = || s.next().unwrap_or_default();
         Ok(Simulation {
@@ -132,6 +151,7 @@ impl<const D: usize> Simulation<D> {
             updates: state.updates,
             log: state.log,
             timing: state.timing,
+            blocks: state.blocks,
         })
     }
 

@@ -4,6 +4,7 @@ use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedAr
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use sphkit_core::integrate::blocks::Blocks;
 use sphkit_core::integrate::{Diagnostics, State, Timing};
 use sphkit_core::space::as_points;
 
@@ -33,6 +34,16 @@ pub fn to_dict<'py, const D: usize>(py: Python<'py>, st: State<D>) -> PyResult<B
     d.set_item("log_momentum", rows(py, mom, log.len(), 3)?)?;
     let t = st.timing;
     d.set_item("timing", vec![t.tree, t.density, t.force, t.integrate].into_pyarray(py))?;
+    let b = st.blocks;
+    let m = b.vel_pred.len();
+    d.set_item("blocks_ti_begin", b.ti_begin.into_pyarray(py))?;
+    d.set_item("blocks_ti_end", b.ti_end.into_pyarray(py))?;
+    d.set_item("blocks_bin", b.bin.into_pyarray(py))?;
+    d.set_item("blocks_vel_pred", rows(py, b.vel_pred.into_iter().flatten().collect(), m, D)?)?;
+    d.set_item("blocks_u_pred", b.u_pred.into_pyarray(py))?;
+    d.set_item("blocks_segment", vec![b.t0, b.t1, b.u_floor, b.tree_volume].into_pyarray(py))?;
+    d.set_item("blocks_ti_now", b.ti_now)?;
+    d.set_item("blocks_running", b.running)?;
     Ok(d)
 }
 
@@ -76,6 +87,27 @@ pub fn from_dict<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<State<D>> {
         updates: item(d, "updates")?,
         log,
         timing: Timing { tree: t[0], density: t[1], force: t[2], integrate: t[3] },
+        blocks: blocks(d)?,
+    })
+}
+
+fn blocks<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Blocks<D>> {
+    let seg = vector::<f64>(d, "blocks_segment")?;
+    if seg.len() != 4 {
+        return Err(PyValueError::new_err("state: blocks_segment needs 4 entries"));
+    }
+    Ok(Blocks {
+        ti_begin: vector(d, "blocks_ti_begin")?,
+        ti_end: vector(d, "blocks_ti_end")?,
+        bin: vector(d, "blocks_bin")?,
+        vel_pred: points(d, "blocks_vel_pred")?,
+        u_pred: vector(d, "blocks_u_pred")?,
+        t0: seg[0],
+        t1: seg[1],
+        u_floor: seg[2],
+        tree_volume: seg[3],
+        ti_now: item(d, "blocks_ti_now")?,
+        running: item(d, "blocks_running")?,
     })
 }
 

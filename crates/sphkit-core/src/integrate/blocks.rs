@@ -1,0 +1,381 @@
+//! Individual (block, power-of-two) time steps: each particle sits in a time bin `k`, its step
+//! `Delta / 2^k` of the segment `Delta` between two synchronisation times (the output times);
+//! only the particles whose step ends get densities, forces and kicks (Gadget-2: Springel 2005,
+//! MNRAS 364, 1105, Sec. 5; SWIFT: Schaller et al. 2024, MNRAS 530, 2378, Sec. 5.2).
+//!
+//! A segment is an integer time line of [`TICKS`] ticks. Each sub-step: drift every particle to
+//! the next step end (positions with their half-step velocity; v, u predicted; rho and h
+//! predicted from div v), density and forces of the active particles, their second half kick,
+//! new bins (a longer step only where the longer bin is synchronised, one level at a time), the
+//! Saitoh & Makino (2009, ApJ 697, L99) limiter (no neighbour's step more than 4 times a
+//! particle's own: `k_i >= max_j k_j - 2`) and the Durier & Dalla Vecchia (2012, MNRAS 419, 465)
+//! wake-up of inactive neighbours whose step is too long (their step is cut short and the first
+//! half kick corrected for the shorter step), then the first half kick of the new step.
+
+use super::timestep::{particle_timestep, time_bin, StepInput};
+use super::Simulation;
+use crate::error::{Result, SphError};
+use crate::kernel::{with_kernel, Kernel};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// Ticks of a segment: bins 0 ..= [`MAX_DEPTH`].
+pub const TICKS: u64 = 1 << MAX_DEPTH;
+/// The deepest bin of a segment.
+pub const MAX_DEPTH: u8 = 40;
+
+/// The block time-step state (tree order, reordered with the particles).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Blocks<const D: usize> {
+    /// Tick at which each particle's current step began.
+    pub ti_begin: Vec<u64>,
+    /// Tick at which it ends.
+    pub ti_end: Vec<u64>,
+    /// Time bin of the current step.
+    pub bin: Vec<u8>,
+    /// Velocity predicted to the current time (inactive particles' neighbours see it).
+    pub vel_pred: Vec<[f64; D]>,
+    /// Internal energy predicted to the current time.
+    pub u_pred: Vec<f64>,
+    /// The segment: start and end time.
+    pub t0: f64,
+    /// End time of the segment.
+    pub t1: f64,
+    /// Current tick (0 ..= TICKS).
+    pub ti_now: u64,
+    /// Whether a segment is in progress (false: every particle is synchronised).
+    pub running: bool,
+    /// `energy_floor` times the mean u at the segment's start (the energy criterion's floor).
+    pub u_floor: f64,
+    /// Leaf volume of the tree at its last rebuild (refits are used while it stays below twice).
+    pub tree_volume: f64,
+}
+
+impl<const D: usize> Blocks<D> {
+    fn time_of(&self, ti: u64) -> f64 {
+        if ti == TICKS {
+            return self.t1;
+        }
+        self.t0 + (self.t1 - self.t0) * (ti as f64 / TICKS as f64)
+    }
+
+    fn step_length(&self, i: usize) -> f64 {
+        self.time_of(self.ti_end[i]) - self.time_of(self.ti_begin[i])
+    }
+}
+
+fn ticks_of(bin: u8) -> u64 {
+    TICKS >> bin
+}
+
+impl<const D: usize> Simulation<D> {
+    /// Advance with individual time steps to `t_end` (a synchronisation point) in at most
+    /// `max_steps` sub-steps; returns the sub-steps taken.
+    pub(super) fn advance_blocks(&mut self, t_end: f64, max_steps: u64) -> Result<u64> {
+        let mut taken = 0;
+        while taken < max_steps && (self.blocks.running || self.time < t_end) {
+            if !self.blocks.running {
+                self.start_segment(t_end)?;
+            }
+            self.block_substep()?;
+            taken += 1;
+        }
+        Ok(taken)
+    }
+
+    /// Start a segment from the current (synchronised) time to `t_end`: bins from each
+    /// particle's own step, the first half kicks.
+    fn start_segment(&mut self, t_end: f64) -> Result<()> {
+        let length = t_end - self.time;
+        if !(length > 0.0 && length.is_finite()) {
+            return Err(SphError::TimestepTooSmall { dt: length, time: self.time });
+        }
+        let n = self.pos.len();
+        let b = &mut self.blocks;
+        b.t0 = self.time;
+        b.t1 = t_end;
+        b.ti_now = 0;
+        b.running = true;
+        b.ti_begin = vec![0; n];
+        b.ti_end = vec![0; n];
+        b.bin = vec![0; n];
+        b.vel_pred = self.vel.clone();
+        b.u_pred = self.u.clone();
+        let top = self.top_bin(length);
+        let dts = self.particle_timesteps();
+        let mass: f64 = self.mass.iter().sum();
+        let u_mean = self.mass.iter().zip(&self.u).map(|(m, u)| m * u).sum::<f64>() / mass;
+        self.blocks.u_floor = self.opts.energy_floor * u_mean;
+        self.blocks.tree_volume = self.tree.leaf_volume();
+        let active = vec![true; n];
+        let mut bins: Vec<u8> = dts.iter().map(|&dt| time_bin(dt, length).max(top)).collect();
+        self.blocks.bin = bins.clone(); // the neighbours' bins the limiter sees
+        self.limit_bins(&active, &mut bins)?;
+        self.begin_steps(&active, &bins)
+    }
+
+    /// The shallowest bin allowed: the segment step `length / 2^k` no longer than `dt_max`.
+    fn top_bin(&self, length: f64) -> u8 {
+        if self.opts.dt_max.is_finite() {
+            time_bin(self.opts.dt_max, length)
+        } else {
+            0
+        }
+    }
+
+    /// New bins of the active particles: `k_i >= max_j k_j - 2` over their neighbours
+    /// (Saitoh & Makino 2009, Sec. 2), and inactive neighbours woken to `k_i - 2` where their
+    /// step is longer (Durier & Dalla Vecchia 2012, Sec. 3).
+    fn limit_bins(&mut self, active: &[bool], bins: &mut [u8]) -> Result<()> {
+        let n = self.pos.len();
+        let need: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
+        let support = self.kernel.support();
+        let tree = &self.tree;
+        let (h, running_bins) = (&self.h, &self.blocks.bin);
+        let limited: Vec<u8> = (0..n)
+            .into_par_iter()
+            .map_init(Vec::new, |stack, i| {
+                if !active[i] {
+                    return bins[i];
+                }
+                let mut deepest = 0u8;
+                let wake = bins[i].saturating_sub(2);
+                tree.for_each_pair(i, support * h[i], stack, |p| {
+                    let j = p.j as usize;
+                    deepest = deepest.max(running_bins[j]);
+                    need[j].fetch_max(wake, Ordering::Relaxed);
+                });
+                bins[i].max(deepest.saturating_sub(2))
+            })
+            .collect();
+        for i in 0..n {
+            let k = limited[i].max(if active[i] { need[i].load(Ordering::Relaxed) } else { 0 });
+            if k > MAX_DEPTH {
+                let dt = (self.blocks.t1 - self.blocks.t0) / 2f64.powi(k as i32);
+                return Err(SphError::TimestepTooSmall { dt, time: self.time });
+            }
+            bins[i] = k;
+        }
+        self.wake_up(active, &need);
+        Ok(())
+    }
+
+    /// Cut short the steps of inactive particles whose bin is shallower than `need`, and
+    /// correct their first half kick for the shorter step.
+    fn wake_up(&mut self, active: &[bool], need: &[AtomicU8]) {
+        let ti_now = self.blocks.ti_now;
+        for j in 0..self.pos.len() {
+            let k = need[j].load(Ordering::Relaxed).min(MAX_DEPTH);
+            if active[j] || self.blocks.bin.len() != self.pos.len() || k <= self.blocks.bin[j] {
+                continue;
+            }
+            let step = ticks_of(k);
+            let end = (ti_now / step + 1) * step;
+            if end >= self.blocks.ti_end[j] {
+                continue;
+            }
+            let old = self.blocks.step_length(j);
+            self.blocks.ti_end[j] = end;
+            self.blocks.bin[j] = k;
+            let new = self.blocks.step_length(j);
+            // undo the part of the first half kick that the shorter step does not take
+            let back = 0.5 * (old - new);
+            for a in 0..D {
+                self.vel[j][a] -= back * self.acc[j][a];
+            }
+            self.u[j] -= back * self.dudt[j];
+        }
+    }
+
+    /// First half kicks of the active particles into steps of the given bins.
+    fn begin_steps(&mut self, active: &[bool], bins: &[u8]) -> Result<()> {
+        let ti_now = self.blocks.ti_now;
+        let (amin, amax, switch) = (self.opts.alpha_min, self.opts.alpha_max, self.opts.switch);
+        for i in 0..self.pos.len() {
+            if !active[i] {
+                continue;
+            }
+            let b = &mut self.blocks;
+            b.bin[i] = bins[i];
+            b.ti_begin[i] = ti_now;
+            b.ti_end[i] = ti_now + ticks_of(bins[i]);
+            let half = 0.5 * b.step_length(i);
+            b.vel_pred[i] = self.vel[i];
+            b.u_pred[i] = self.u[i];
+            for a in 0..D {
+                self.vel[i][a] += half * self.acc[i][a];
+            }
+            self.u[i] += half * self.dudt[i];
+            if switch {
+                self.alpha[i] = (self.alpha[i] + half * self.dalpha[i]).clamp(amin, amax);
+            }
+        }
+        self.dt = self.next_substep_length();
+        Ok(())
+    }
+
+    fn next_substep_length(&self) -> f64 {
+        let b = &self.blocks;
+        let next = b.ti_end.par_iter().copied().min().unwrap_or(TICKS);
+        b.time_of(next) - b.time_of(b.ti_now)
+    }
+
+    /// One sub-step: drift all to the next step end, evaluate and kick the active particles,
+    /// new bins for them.
+    fn block_substep(&mut self) -> Result<()> {
+        let ti_next = self.blocks.ti_end.par_iter().copied().min().unwrap_or(TICKS);
+        let t_next = self.blocks.time_of(ti_next);
+        let dt = t_next - self.time;
+        self.drift_all(dt);
+        let active: Vec<bool> = self.blocks.ti_end.par_iter().map(|&e| e == ti_next).collect();
+        self.update_tree(&active)?;
+        let active: Vec<bool> = self.blocks.ti_end.par_iter().map(|&e| e == ti_next).collect();
+        let (vel_pred, u_pred) = (self.blocks.vel_pred.clone(), self.blocks.u_pred.clone());
+        with_kernel!(self.kernel, K => {
+            self.density_active::<K>(&vel_pred, &active)?;
+            self.forces_active::<K>(&vel_pred, &u_pred, &active)
+        })?;
+        // second half kicks
+        let (amin, amax, switch) = (self.opts.alpha_min, self.opts.alpha_max, self.opts.switch);
+        let mut count = 0u64;
+        for i in 0..self.pos.len() {
+            if !active[i] {
+                continue;
+            }
+            count += 1;
+            let half = 0.5 * self.blocks.step_length(i);
+            for a in 0..D {
+                self.vel[i][a] += half * self.acc[i][a];
+            }
+            self.u[i] += half * self.dudt[i];
+            if switch {
+                self.alpha[i] = (self.alpha[i] + half * self.dalpha[i]).clamp(amin, amax);
+            }
+            self.blocks.vel_pred[i] = self.vel[i];
+            self.blocks.u_pred[i] = self.u[i];
+        }
+        self.blocks.ti_now = ti_next;
+        self.time = t_next;
+        self.steps += 1;
+        self.updates += count;
+        self.log.push(self.predicted_diagnostics());
+        if ti_next == TICKS {
+            self.blocks.running = false;
+            self.time = self.blocks.t1;
+            self.dt = self.timestep()?;
+            return Ok(());
+        }
+        let length = self.blocks.t1 - self.blocks.t0;
+        let top = self.top_bin(length);
+        let u_floor = self.blocks.u_floor;
+        let mut bins: Vec<u8> = (0..self.pos.len())
+            .into_par_iter()
+            .map(|i| {
+                if !active[i] {
+                    return self.blocks.bin[i];
+                }
+                let p = StepInput {
+                    h: self.h[i],
+                    v_sig: self.v_sig[i],
+                    acc: self.acc[i],
+                    u: self.u[i],
+                    dudt: self.dudt[i],
+                };
+                let want = time_bin(particle_timestep(&self.opts, &p, u_floor), length).max(top);
+                let old = self.blocks.bin[i];
+                // longer only one level at a time, and only where that bin is synchronised
+                let mut k = want.max(old.saturating_sub(1));
+                while k < old && ti_next % ticks_of(k) != 0 {
+                    k += 1;
+                }
+                k
+            })
+            .collect();
+        self.limit_bins(&active, &mut bins)?;
+        self.begin_steps(&active, &bins)
+    }
+
+    /// The tree after a drift: refitted while few particles are active (fewer than 1 in 8) and
+    /// its leaves have not spread to twice their volume at the last rebuild, else rebuilt
+    /// (which puts every array in the new tree order).
+    fn update_tree(&mut self, active: &[bool]) -> Result<()> {
+        let t = std::time::Instant::now();
+        let n_active = active.iter().filter(|&&a| a).count();
+        if 8 * n_active < self.pos.len() {
+            self.tree.refit(&self.pos)?;
+            if self.tree.leaf_volume() <= 2.0 * self.blocks.tree_volume {
+                self.timing.tree += t.elapsed().as_secs_f64();
+                return Ok(());
+            }
+        }
+        self.rebuild()?;
+        self.blocks.tree_volume = self.tree.leaf_volume();
+        Ok(())
+    }
+
+    /// Drift every particle by `dt`: positions with their half-step velocities, predicted v
+    /// and u, and rho, h of the particles not recomputed this step from their div v.
+    fn drift_all(&mut self, dt: f64) {
+        let periodic = self.periodic;
+        let d = D as f64;
+        self.pos.par_iter_mut().zip(self.vel.par_iter()).for_each(|(x, v)| {
+            for a in 0..D {
+                x[a] += dt * v[a];
+            }
+            if let Some(p) = &periodic {
+                p.wrap(x);
+            }
+        });
+        let b = &mut self.blocks;
+        b.vel_pred.par_iter_mut().zip(self.acc.par_iter()).for_each(|(v, a)| {
+            for k in 0..D {
+                v[k] += dt * a[k];
+            }
+        });
+        b.u_pred.par_iter_mut().zip(self.dudt.par_iter()).for_each(|(u, du)| {
+            *u = (*u + dt * du).max(0.0);
+        });
+        // rho(t + dt) = rho exp(-div v dt), h(t + dt) = h exp(div v dt / d)   (SWIFT, hydro_predict_extra)
+        self.rho
+            .par_iter_mut()
+            .zip(self.div_v.par_iter())
+            .for_each(|(r, dv)| *r *= (-dv * dt).exp());
+        self.h
+            .par_iter_mut()
+            .zip(self.div_v.par_iter())
+            .for_each(|(h, dv)| *h *= (dv * dt / d).exp());
+    }
+
+    /// Mass, momentum and energies now, from the predicted velocities and energies.
+    fn predicted_diagnostics(&self) -> super::Diagnostics {
+        let mut momentum = [0.0; 3];
+        let (mut mass, mut kinetic, mut internal) = (0.0, 0.0, 0.0);
+        let b = &self.blocks;
+        for i in 0..self.pos.len() {
+            let m = self.mass[i];
+            mass += m;
+            let v = &b.vel_pred[i];
+            let mut v2 = 0.0;
+            for a in 0..D {
+                momentum[a] += m * v[a];
+                v2 += v[a] * v[a];
+            }
+            kinetic += 0.5 * m * v2;
+            internal += m * b.u_pred[i];
+        }
+        super::Diagnostics { time: self.time, mass, momentum, kinetic, internal }
+    }
+
+    fn density_active<K: Kernel>(&mut self, vel: &[[f64; D]], active: &[bool]) -> Result<()> {
+        self.density_with_mask::<K>(vel, Some(active))
+    }
+
+    fn forces_active<K: Kernel>(
+        &mut self,
+        vel: &[[f64; D]],
+        u: &[f64],
+        active: &[bool],
+    ) -> Result<()> {
+        self.forces_with_mask::<K>(vel, u, Some(active))
+    }
+}
