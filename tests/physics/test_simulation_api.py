@@ -345,8 +345,8 @@ def test_individual_timesteps_sedov_16():
     peaks = sedov_peak_radius(g.fields()), sedov_peak_radius(f)
     print(
         f"\nSedov 16^3 to t = {t_end}: updates global {g.updates}, individual {b.updates} "
-        f"({g.updates / b.updates:.1f}x fewer); energy error {energy:.1e}; momentum {momentum:.1e}; "
-        f"peak {peaks[1]:.4f} (global {peaks[0]:.4f})"
+        f"({g.updates / b.updates:.1f}x fewer); energy error {energy:.1e}; "
+        f"momentum {momentum:.1e}; peak {peaks[1]:.4f} (global {peaks[0]:.4f})"
     )
     assert b.updates < 0.6 * g.updates
     assert energy < 3e-3

@@ -120,7 +120,7 @@ impl HydroOptions {
                 return Err(SphError::invalid(name, format!("must be finite and >= 0, got {v}")));
             }
         }
-        if !(self.dt_max > 0.0) {
+        if self.dt_max.is_nan() || self.dt_max <= 0.0 {
             return Err(SphError::invalid("dt_max", format!("must be > 0, got {}", self.dt_max)));
         }
         if self.alpha_min > self.alpha_max {

@@ -141,7 +141,7 @@ impl<const D: usize> Simulation<D> {
                 let mut deepest = 0u8;
                 let wake = bins[i].saturating_sub(2);
                 tree.for_each_pair(i, support * h[i], stack, |p| {
-                    let j = p.j as usize;
+                    let j = p.j;
                     deepest = deepest.max(running_bins[j]);
                     need[j].fetch_max(wake, Ordering::Relaxed);
                 });
