@@ -239,18 +239,11 @@ impl PySimulation {
     }
 
     /// Copies of the particle fields in the caller's order (gathered in parallel, without the
-    /// GIL); `width` > dim pads the rows of `pos`, `vel`, `acc` with zeros (SWIFT's (n, 3) in
-    /// 1D and 2D), and `h` is multiplied by `h_scale`.
-    #[pyo3(signature = (width=0, h_scale=1.0))]
-    fn fields<'py>(
-        &self,
-        py: Python<'py>,
-        width: usize,
-        h_scale: f64,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    /// GIL).
+    fn fields<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         let pool = &self.pool;
-        let width = width.max(self.dim());
+        let width = self.dim();
         with_sim!(&self.sim, s => {
             let n = s.pos.len();
             let (vectors, scalars, neighbours) = py.detach(|| on_pool(pool, || {
@@ -261,10 +254,6 @@ impl PySimulation {
                     &s.div_v, &s.dudt,
                 ]
                 .map(|v| gather(&slots, v));
-                let mut scalars = scalars;
-                if h_scale != 1.0 {
-                    scalars[4].par_iter_mut().for_each(|h| *h *= h_scale);
-                }
                 (vectors, scalars, gather(&slots, &s.neighbours))
             }));
             for (name, v) in ["pos", "vel", "acc"].into_iter().zip(vectors) {
@@ -286,7 +275,8 @@ impl PySimulation {
 
     /// One field (a key of `fields()`) in the caller's order given `caller_slots()`, gathered
     /// without the GIL (so that a snapshot writer can gather the next field while h5py writes
-    /// this one); `width` and `h_scale` as in `fields()`.
+    /// this one); `width` > dim pads the rows of `pos`, `vel`, `acc` with zeros (SWIFT's
+    /// (n, 3) in 1D and 2D), and `h` is multiplied by `h_scale`.
     #[pyo3(signature = (name, slots, width=0, h_scale=1.0))]
     fn field<'py>(
         &self,

@@ -163,15 +163,14 @@ def write_snapshot(
     params = params or {}
     dim, n = sim.dim, sim.n
     gamma = Kernel(sim.kernel, dim).gamma
+    real = np.float32 if precision == "single" else np.float64
+    slots = sim._core.caller_slots()
     periodic = sim.boxsize is not None
     box = np.zeros(3)
     if periodic:
         box[:dim] = sim.boxsize
     else:
-        pos = sim._core.fields()["pos"]
-        box[:dim] = np.ptp(pos, axis=0) if n > 1 else 1.0
-    real = np.float32 if precision == "single" else np.float64
-    slots = sim._core.caller_slots()
+        box[:dim] = np.ptp(sim._core.field("pos", slots), axis=0) if n > 1 else 1.0
 
     def gather(field: str) -> np.ndarray:
         # rows in the caller's order; positions as the core holds them (relative to the box

@@ -12,10 +12,10 @@
 //! wake-up of inactive neighbours whose step is too long (their step is cut short and the first
 //! half kick corrected for the shorter step), then the first half kick of the new step.
 
-use super::timestep::{particle_timestep, time_bin, StepInput};
+use super::timestep::time_bin;
 use super::Simulation;
 use crate::error::{Result, SphError};
-use crate::kernel::{with_kernel, Kernel};
+use crate::kernel::with_kernel;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -103,9 +103,7 @@ impl<const D: usize> Simulation<D> {
         b.u_pred = self.u.clone();
         let top = self.top_bin(length);
         let dts = self.particle_timesteps();
-        let mass: f64 = self.mass.iter().sum();
-        let u_mean = self.mass.iter().zip(&self.u).map(|(m, u)| m * u).sum::<f64>() / mass;
-        self.blocks.u_floor = self.opts.energy_floor * u_mean;
+        self.blocks.u_floor = self.energy_floor();
         self.blocks.tree_volume = self.tree.leaf_volume();
         let active = vec![true; n];
         let mut bins: Vec<u8> = dts.iter().map(|&dt| time_bin(dt, length).max(top)).collect();
@@ -232,8 +230,8 @@ impl<const D: usize> Simulation<D> {
         let active: Vec<bool> = self.blocks.ti_end.par_iter().map(|&e| e == ti_next).collect();
         let (vel_pred, u_pred) = (self.blocks.vel_pred.clone(), self.blocks.u_pred.clone());
         with_kernel!(self.kernel, K => {
-            self.density_active::<K>(&vel_pred, &active)?;
-            self.forces_active::<K>(&vel_pred, &u_pred, &active)
+            self.density_with_mask::<K>(&vel_pred, Some(&active))?;
+            self.forces_with_mask::<K>(&vel_pred, &u_pred, Some(&active))
         })?;
         // second half kicks
         let (amin, amax, switch) = (self.opts.alpha_min, self.opts.alpha_max, self.opts.switch);
@@ -274,14 +272,7 @@ impl<const D: usize> Simulation<D> {
                 if !active[i] {
                     return self.blocks.bin[i];
                 }
-                let p = StepInput {
-                    h: self.h[i],
-                    v_sig: self.v_sig[i],
-                    acc: self.acc[i],
-                    u: self.u[i],
-                    dudt: self.dudt[i],
-                };
-                let want = time_bin(particle_timestep(&self.opts, &p, u_floor), length).max(top);
+                let want = time_bin(self.own_timestep(i, u_floor), length).max(top);
                 let old = self.blocks.bin[i];
                 // longer only one level at a time, and only where that bin is synchronised
                 let mut k = want.max(old.saturating_sub(1));
@@ -364,18 +355,5 @@ impl<const D: usize> Simulation<D> {
             internal += m * b.u_pred[i];
         }
         super::Diagnostics { time: self.time, mass, momentum, kinetic, internal }
-    }
-
-    fn density_active<K: Kernel>(&mut self, vel: &[[f64; D]], active: &[bool]) -> Result<()> {
-        self.density_with_mask::<K>(vel, Some(active))
-    }
-
-    fn forces_active<K: Kernel>(
-        &mut self,
-        vel: &[[f64; D]],
-        u: &[f64],
-        active: &[bool],
-    ) -> Result<()> {
-        self.forces_with_mask::<K>(vel, u, Some(active))
     }
 }

@@ -62,22 +62,27 @@ pub fn time_bin(dt: f64, dt_max: f64) -> u8 {
 impl<const D: usize> Simulation<D> {
     /// Each particle's own time step (tree order).
     pub fn particle_timesteps(&self) -> Vec<f64> {
+        let u_floor = self.energy_floor();
+        (0..self.pos.len()).into_par_iter().map(|i| self.own_timestep(i, u_floor)).collect()
+    }
+
+    /// Particle i's own time step, with the energy criterion's floor `u_floor`.
+    pub(super) fn own_timestep(&self, i: usize, u_floor: f64) -> f64 {
+        let p = StepInput {
+            h: self.h[i],
+            v_sig: self.v_sig[i],
+            acc: self.acc[i],
+            u: self.u[i],
+            dudt: self.dudt[i],
+        };
+        particle_timestep(&self.opts, &p, u_floor)
+    }
+
+    /// The energy criterion's floor: `energy_floor` times the mass-weighted mean u.
+    pub(super) fn energy_floor(&self) -> f64 {
         let mass: f64 = self.mass.iter().sum();
         let u_mean = self.mass.iter().zip(&self.u).map(|(m, u)| m * u).sum::<f64>() / mass;
-        let u_floor = self.opts.energy_floor * u_mean;
-        (0..self.pos.len())
-            .into_par_iter()
-            .map(|i| {
-                let p = StepInput {
-                    h: self.h[i],
-                    v_sig: self.v_sig[i],
-                    acc: self.acc[i],
-                    u: self.u[i],
-                    dudt: self.dudt[i],
-                };
-                particle_timestep(&self.opts, &p, u_floor)
-            })
-            .collect()
+        self.opts.energy_floor * u_mean
     }
 
     /// Particles per time bin if each took its own step on the ladder below the largest step
