@@ -15,6 +15,7 @@
 use super::timestep::time_bin;
 use super::Simulation;
 use crate::error::{Result, SphError};
+use crate::hydro::density::BinLimiter;
 use crate::kernel::with_kernel;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -23,6 +24,9 @@ use std::sync::atomic::{AtomicU8, Ordering};
 pub const TICKS: u64 = 1 << MAX_DEPTH;
 /// The deepest bin of a segment.
 pub const MAX_DEPTH: u8 = 40;
+/// Neighbours' bins differ by at most this much: steps at most 2^2 = 4 times apart (Saitoh &
+/// Makino 2009).
+pub const SPREAD: u8 = 2;
 
 /// The block time-step state (tree order, reordered with the particles).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -121,50 +125,69 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// New bins of the active particles: `k_i >= max_j k_j - 2` over their neighbours
-    /// (Saitoh & Makino 2009, Sec. 2), and inactive neighbours woken to `k_i - 2` where their
-    /// step is longer (Durier & Dalla Vecchia 2012, Sec. 3).
+    /// New bins of the active particles at a segment's start: `k_i >= max_j k_j - 2` over
+    /// their neighbours (Saitoh & Makino 2009, Sec. 2), found by a tree walk of their own (in
+    /// the sub-steps the density loop gathers the same, see [`BinLimiter`]).
     fn limit_bins(&mut self, active: &[bool], bins: &mut [u8]) -> Result<()> {
         let n = self.pos.len();
         let need: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
         let support = self.kernel.support();
         let tree = &self.tree;
         let (h, running_bins) = (&self.h, &self.blocks.bin);
-        let limited: Vec<u8> = (0..n)
+        let deepest: Vec<u8> = (0..n)
             .into_par_iter()
             .map_init(Vec::new, |stack, i| {
-                if !active[i] {
-                    return bins[i];
-                }
                 let mut deepest = 0u8;
-                let wake = bins[i].saturating_sub(2);
-                tree.for_each_pair(i, support * h[i], stack, |p| {
-                    let j = p.j;
-                    deepest = deepest.max(running_bins[j]);
-                    need[j].fetch_max(wake, Ordering::Relaxed);
-                });
-                bins[i].max(deepest.saturating_sub(2))
+                if active[i] {
+                    tree.for_each_pair(i, support * h[i], stack, |p| {
+                        deepest = deepest.max(running_bins[p.j]);
+                    });
+                }
+                deepest
             })
             .collect();
-        for i in 0..n {
-            let k = limited[i].max(if active[i] { need[i].load(Ordering::Relaxed) } else { 0 });
+        self.apply_limits(active, bins, &deepest, &need)
+    }
+
+    /// The limiter on the new bins of the active particles: `k_i >= max_j k_j - 2` over their
+    /// neighbours (`deepest`) and `k_i >= need_i`, the bins their neighbours ask for (Saitoh &
+    /// Makino 2009, Sec. 2); then no shallower than the bins synchronised now.
+    fn apply_limits(
+        &self,
+        active: &[bool],
+        bins: &mut [u8],
+        deepest: &[u8],
+        need: &[AtomicU8],
+    ) -> Result<()> {
+        for i in 0..self.pos.len() {
+            if !active[i] {
+                continue;
+            }
+            let mut k =
+                bins[i].max(deepest[i].saturating_sub(SPREAD)).max(need[i].load(Ordering::Relaxed));
+            // a step begins where its bin is synchronised: now a multiple of its length
+            while k < MAX_DEPTH && self.blocks.ti_now % ticks_of(k) != 0 {
+                k += 1;
+            }
             if k > MAX_DEPTH {
                 let dt = (self.blocks.t1 - self.blocks.t0) / 2f64.powi(k as i32);
                 return Err(SphError::TimestepTooSmall { dt, time: self.time });
             }
             bins[i] = k;
         }
-        self.wake_up(active, &need);
         Ok(())
     }
 
-    /// Cut short the steps of inactive particles whose bin is shallower than `need`, and
-    /// correct their first half kick for the shorter step.
+    /// Cut short the steps of the sleeping particles that an active neighbour asks for a
+    /// shorter step than theirs (Durier & Dalla Vecchia 2012, Sec. 3): the step ends at the
+    /// next end of a step of the bin asked for, and the first half kick is corrected for the
+    /// shorter step.
     fn wake_up(&mut self, active: &[bool], need: &[AtomicU8]) {
         let ti_now = self.blocks.ti_now;
+        let (amin, amax, switch) = (self.opts.alpha_min, self.opts.alpha_max, self.opts.switch);
         for j in 0..self.pos.len() {
             let k = need[j].load(Ordering::Relaxed).min(MAX_DEPTH);
-            if active[j] || self.blocks.bin.len() != self.pos.len() || k <= self.blocks.bin[j] {
+            if active[j] || k <= self.blocks.bin[j] {
                 continue;
             }
             let step = ticks_of(k);
@@ -176,12 +199,15 @@ impl<const D: usize> Simulation<D> {
             self.blocks.ti_end[j] = end;
             self.blocks.bin[j] = k;
             let new = self.blocks.step_length(j);
-            // undo the part of the first half kick that the shorter step does not take
+            // v^{n+1/2} = v^n + a^n dt_new / 2: take back what the longer step kicked more
             let back = 0.5 * (old - new);
             for a in 0..D {
                 self.vel[j][a] -= back * self.acc[j][a];
             }
             self.u[j] -= back * self.dudt[j];
+            if switch {
+                self.alpha[j] = (self.alpha[j] - back * self.dalpha[j]).clamp(amin, amax);
+            }
         }
     }
 
@@ -228,11 +254,16 @@ impl<const D: usize> Simulation<D> {
         let active: Vec<bool> = self.blocks.ti_end.par_iter().map(|&e| e == ti_next).collect();
         self.update_tree(&active)?;
         let active: Vec<bool> = self.blocks.ti_end.par_iter().map(|&e| e == ti_next).collect();
-        let (vel_pred, u_pred) = (self.blocks.vel_pred.clone(), self.blocks.u_pred.clone());
-        with_kernel!(self.kernel, K => {
-            self.density_with_mask::<K>(&vel_pred, Some(&active))?;
-            self.forces_with_mask::<K>(&vel_pred, &u_pred, Some(&active))
-        })?;
+        let need: Vec<AtomicU8> = (0..self.pos.len()).map(|_| AtomicU8::new(0)).collect();
+        let bins_now = self.blocks.bin.clone();
+        let limiter = BinLimiter { bins: &bins_now, need: &need, spread: SPREAD };
+        // the predictions are read, not changed, by the loops: lend them out of the state
+        let vel_pred = std::mem::take(&mut self.blocks.vel_pred);
+        let u_pred = std::mem::take(&mut self.blocks.u_pred);
+        let evaluated = self.evaluate_active(&vel_pred, &u_pred, &active, &limiter);
+        self.blocks.vel_pred = vel_pred;
+        self.blocks.u_pred = u_pred;
+        let deepest = evaluated?;
         // second half kicks
         let (amin, amax, switch) = (self.opts.alpha_min, self.opts.alpha_max, self.opts.switch);
         let mut count = 0u64;
@@ -274,16 +305,29 @@ impl<const D: usize> Simulation<D> {
                 }
                 let want = time_bin(self.own_timestep(i, u_floor), length).max(top);
                 let old = self.blocks.bin[i];
-                // longer only one level at a time, and only where that bin is synchronised
-                let mut k = want.max(old.saturating_sub(1));
-                while k < old && ti_next % ticks_of(k) != 0 {
-                    k += 1;
-                }
-                k
+                // longer only one level at a time (and only where synchronised, see apply_limits)
+                want.max(old.saturating_sub(1))
             })
             .collect();
-        self.limit_bins(&active, &mut bins)?;
+        self.apply_limits(&active, &mut bins, &deepest, &need)?;
+        self.wake_up(&active, &need);
         self.begin_steps(&active, &bins)
+    }
+
+    /// Densities of the active particles (and the limiter's neighbour bins), then their
+    /// forces; returns their deepest neighbour bins.
+    fn evaluate_active(
+        &mut self,
+        vel_pred: &[[f64; D]],
+        u_pred: &[f64],
+        active: &[bool],
+        limiter: &BinLimiter<'_>,
+    ) -> Result<Vec<u8>> {
+        with_kernel!(self.kernel, K => {
+            let deepest = self.density_with_mask::<K>(vel_pred, Some(active), Some(limiter))?;
+            self.forces_with_mask::<K>(vel_pred, u_pred, Some(active))?;
+            Ok(deepest)
+        })
     }
 
     /// The tree after a drift: refitted while few particles are active (fewer than 1 in 8) and

@@ -4,7 +4,7 @@
 
 use super::Simulation;
 use crate::error::{Result, SphError};
-use crate::hydro::density::density_loop;
+use crate::hydro::density::{density_loop, BinLimiter};
 use crate::hydro::force::{force_loop, ForceInput};
 use crate::hydro::viscosity::{balsara, switch_rate};
 use crate::kernel::{with_kernel, Kernel};
@@ -79,7 +79,7 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn density_with<K: Kernel>(&mut self, vel: &[[f64; D]]) -> Result<()> {
-        self.density_with_mask::<K>(vel, None)
+        self.density_with_mask::<K>(vel, None, None).map(|_| ())
     }
 
     fn forces_with<K: Kernel>(&mut self, vel: &[[f64; D]], u: &[f64]) -> Result<()> {
@@ -87,14 +87,17 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// The density loop of the `active` particles (all: None); the others keep their values.
+    /// Returns each particle's deepest neighbour bin (with a `limiter`; else zeros).
     pub(super) fn density_with_mask<K: Kernel>(
         &mut self,
         vel: &[[f64; D]],
         active: Option<&[bool]>,
-    ) -> Result<()> {
+        limiter: Option<&BinLimiter<'_>>,
+    ) -> Result<Vec<u8>> {
         let t = Instant::now();
         let hopts = HRhoOptions { eta: self.opts.eta, tol: self.opts.h_tol, max_iter: 100 };
-        let dens = density_loop::<K, D>(&self.tree, &self.mass, vel, &self.h, &hopts, active);
+        let dens =
+            density_loop::<K, D>(&self.tree, &self.mass, vel, &self.h, &hopts, active, limiter);
         let count = dens.iter().filter(|d| !d.converged).count();
         if count > 0 {
             let indices: Vec<usize> = dens
@@ -120,7 +123,7 @@ impl<const D: usize> Simulation<D> {
             self.neighbours[i] = d.neighbours;
         }
         self.timing.density += t.elapsed().as_secs_f64();
-        Ok(())
+        Ok(dens.iter().map(|d| d.deepest).collect())
     }
 
     /// The force loop of the `active` particles (all: None) with every particle's pressure and
