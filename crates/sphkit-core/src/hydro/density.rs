@@ -7,7 +7,6 @@ use crate::smoothing::{iterate_cached, solve_h, HRho, HRhoOptions, Scratch};
 use crate::space::Metric;
 use crate::tree::{with_metric, KdTree, NearScan};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU8, Ordering};
 
 /// Cache radius, in units of the previous support radius.
 const CACHE_GROWTH: f64 = 1.12;
@@ -29,22 +28,6 @@ pub struct DensityOut {
     pub neighbours: u32,
     /// Whether the h-rho iteration converged.
     pub converged: bool,
-    /// The deepest time bin among the neighbours (with a [`BinLimiter`]; else 0).
-    pub deepest: u8,
-}
-
-/// The time-step limiter's neighbour information, gathered by the density loop so that it
-/// needs no tree walk of its own: each active particle finds the deepest bin among its
-/// neighbours (Saitoh & Makino 2009) and asks each neighbour for a bin no shallower than its
-/// own minus `spread` (Durier & Dalla Vecchia 2012).
-pub struct BinLimiter<'a> {
-    /// Every particle's current time bin.
-    pub bins: &'a [u8],
-    /// The bin each particle is asked for (raised with `fetch_max`, so the order of the
-    /// requests does not matter).
-    pub need: &'a [AtomicU8],
-    /// Bins between neighbours at most (2: steps at most 4 times apart).
-    pub spread: u8,
 }
 
 /// Per-thread buffers.
@@ -60,8 +43,7 @@ struct Buffers<const D: usize> {
 /// Density, smoothing length, Omega, div v and |curl v| of every particle (tree order), the
 /// h-rho iteration starting from `h_prev`; `vel` is the velocity to differentiate. With
 /// `active`, only the particles marked true are computed (leaves without one are skipped); the
-/// others' entries are left at their default (and `converged`). With `limiter`, the neighbour
-/// bins of the time-step limiter are gathered too.
+/// others' entries are left at their default (and `converged`).
 pub fn density_loop<K: Kernel, const D: usize>(
     tree: &KdTree<D>,
     mass: &[f64],
@@ -69,7 +51,6 @@ pub fn density_loop<K: Kernel, const D: usize>(
     h_prev: &[f64],
     opts: &HRhoOptions,
     active: Option<&[bool]>,
-    limiter: Option<&BinLimiter<'_>>,
 ) -> Vec<DensityOut> {
     let skipped = DensityOut { converged: true, ..DensityOut::default() };
     let mut out = vec![skipped; tree.len()];
@@ -116,18 +97,7 @@ pub fn density_loop<K: Kernel, const D: usize>(
                         s
                     }
                 };
-                let mut deepest = 0u8;
-                let (div_v, curl_v) = match limiter {
-                    None => velocity_derivatives::<K, D, _>(metric, tree, i, &b.js, mass, vel, &hr, |_| {}),
-                    Some(l) => {
-                        // the limiter's neighbour bins, on the same pass over the neighbours
-                        let ask = l.bins[i].saturating_sub(l.spread);
-                        velocity_derivatives::<K, D, _>(metric, tree, i, &b.js, mass, vel, &hr, |j| {
-                            deepest = deepest.max(l.bins[j]);
-                            l.need[j].fetch_max(ask, Ordering::Relaxed);
-                        })
-                    }
-                };
+                let (div_v, curl_v) = velocity_derivatives::<K, D, _>(metric, tree, i, &b.js, mass, vel, &hr);
                 *o = DensityOut {
                     h: hr.h,
                     rho: hr.rho,
@@ -136,7 +106,6 @@ pub fn density_loop<K: Kernel, const D: usize>(
                     curl_v,
                     neighbours: hr.neighbours,
                     converged: hr.converged,
-                    deepest,
                 };
             }
         }))
@@ -146,9 +115,7 @@ pub fn density_loop<K: Kernel, const D: usize>(
 
 // div v_i = -1/(Omega_i rho_i) sum_j m_j v_ij . grad_i W_ij(h_i)        (P12 eq. 36)
 // curl v_i = 1/(Omega_i rho_i) sum_j m_j v_ij x grad_i W_ij(h_i)         (P12 eq. 37)
-/// `(div v, |curl v|)` of particle i over the candidate neighbours `js`; `visit` is called with
-/// each neighbour inside the support.
-#[allow(clippy::too_many_arguments)]
+/// `(div v, |curl v|)` of particle i over the candidate neighbours `js`.
 #[inline(always)]
 fn velocity_derivatives<K: Kernel, const D: usize, M: Metric<D>>(
     metric: M,
@@ -158,7 +125,6 @@ fn velocity_derivatives<K: Kernel, const D: usize, M: Metric<D>>(
     mass: &[f64],
     vel: &[[f64; D]],
     hr: &HRho,
-    mut visit: impl FnMut(usize),
 ) -> (f64, f64) {
     let pts = tree.points();
     let (mut div, mut curl) = (0.0, [0.0; 3]);
@@ -166,11 +132,7 @@ fn velocity_derivatives<K: Kernel, const D: usize, M: Metric<D>>(
         let j = j as usize;
         let dx = metric.separation(&pts[i], &pts[j]);
         let r = dx.iter().map(|a| a * a).sum::<f64>().sqrt();
-        if r >= K::SUPPORT * hr.h {
-            continue;
-        }
-        visit(j);
-        if r == 0.0 {
+        if r == 0.0 || r >= K::SUPPORT * hr.h {
             continue;
         }
         let f = mass[j] * K::dw::<D>(r, hr.h) / r;

@@ -11,6 +11,7 @@ use crate::parallel::with_avx2;
 use crate::space::Metric;
 use crate::tree::{with_metric, KdTree, NearScan};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 /// Per-particle inputs of the force loop (tree order).
 pub struct ForceInput<'a, const D: usize> {
@@ -43,11 +44,42 @@ pub struct ForceOut<const D: usize> {
     pub dudt: f64,
     /// Largest signal velocity with any neighbour (for the Courant condition).
     pub v_sig: f64,
+    /// The deepest time bin among the neighbours (with a [`BinLimiter`]; else 0).
+    pub deepest: u8,
 }
 
 impl<const D: usize> Default for ForceOut<D> {
     fn default() -> Self {
-        ForceOut { acc: [0.0; D], dudt: 0.0, v_sig: 0.0 }
+        ForceOut { acc: [0.0; D], dudt: 0.0, v_sig: 0.0, deepest: 0 }
+    }
+}
+
+/// The time-step limiter's neighbour information, gathered by the force loop over the same
+/// pairs that exchange forces (`r < max(h_i, h_j)`), so that it needs no tree walk of its own
+/// and no particle that feels a force sleeps through it: each active particle finds the
+/// deepest bin among its neighbours (Saitoh & Makino 2009) and asks each neighbour for a bin
+/// no shallower than its own minus `spread` (Durier & Dalla Vecchia 2012).
+pub struct BinLimiter<'a> {
+    /// Every particle's current time bin.
+    pub bins: &'a [u8],
+    /// The bin each particle is asked for (raised with `fetch_max`, so the order of the
+    /// requests does not matter).
+    pub need: &'a [AtomicU8],
+    /// Bins between neighbours at most (2: steps at most 4 times apart).
+    pub spread: u8,
+}
+
+impl BinLimiter<'_> {
+    /// Pair (i, j) of active particle i: j's bin into i's deepest, i's request to j. A request
+    /// below j's bin cannot change j's next bin (which is at least one less than its current
+    /// one), so only the others are written.
+    #[inline(always)]
+    fn visit(&self, i: usize, j: usize, deepest: &mut u8) {
+        *deepest = (*deepest).max(self.bins[j]);
+        let ask = self.bins[i].saturating_sub(self.spread);
+        if ask >= self.bins[j] && self.need[j].load(Ordering::Relaxed) < ask {
+            self.need[j].fetch_max(ask, Ordering::Relaxed);
+        }
     }
 }
 
@@ -103,13 +135,15 @@ fn pair<K: Kernel, const D: usize>(
 /// Accelerations, du/dt and signal velocities of every particle (tree order).
 /// `node_reach` is the tree's per-node largest support radius ([`KdTree::node_max`]). With
 /// `active`, only the particles marked true are computed (from all their neighbours, active or
-/// not); the others' entries stay zero.
+/// not); the others' entries stay zero. With `limiter`, the neighbour bins of the time-step
+/// limiter are gathered too.
 pub fn force_loop<K: Kernel, const D: usize>(
     tree: &KdTree<D>,
     input: &ForceInput<'_, D>,
     opts: &HydroOptions,
     node_reach: &[f64],
     active: Option<&[bool]>,
+    limiter: Option<&BinLimiter<'_>>,
 ) -> Vec<ForceOut<D>> {
     let mut out = vec![ForceOut::default(); tree.len()];
     let slices = tree.leaf_slices(&mut out);
@@ -142,6 +176,9 @@ pub fn force_loop<K: Kernel, const D: usize>(
                         if r2 < hij * hij && j != i && r2 > 0.0 {
                             let dx = metric.separation(x, &pts[j]);
                             pair::<K, D>(input, opts, i, j, &dx, r2.sqrt(), o);
+                            if let Some(l) = limiter {
+                                l.visit(i, j, &mut o.deepest);
+                            }
                         }
                     });
                 }

@@ -29,8 +29,8 @@ fn active_subsets_equal_the_full_loops() {
     let opts = HRhoOptions { eta: 2.0, tol: 1e-8, max_iter: 100 };
     let h0 = initial_guess(&tree, opts.eta, CubicSpline::SUPPORT).unwrap();
     let active: Vec<bool> = (0..n).map(|i| i % 7 == 0 || (500..520).contains(&i)).collect();
-    let full = density_loop::<CubicSpline, 3>(&tree, &mass, &vel, &h0, &opts, None, None);
-    let part = density_loop::<CubicSpline, 3>(&tree, &mass, &vel, &h0, &opts, Some(&active), None);
+    let full = density_loop::<CubicSpline, 3>(&tree, &mass, &vel, &h0, &opts, None);
+    let part = density_loop::<CubicSpline, 3>(&tree, &mass, &vel, &h0, &opts, Some(&active));
     for i in 0..n {
         if active[i] {
             assert_eq!(part[i].rho, full[i].rho, "rho {i}");
@@ -60,8 +60,8 @@ fn active_subsets_equal_the_full_loops() {
     };
     let reach = tree.node_max(&h);
     let o = HydroOptions::default();
-    let full = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, None);
-    let part = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, Some(&active));
+    let full = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, None, None);
+    let part = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, Some(&active), None);
     for i in 0..n {
         if active[i] {
             assert_eq!(part[i].acc, full[i].acc, "acc {i}");

@@ -15,7 +15,7 @@
 use super::timestep::time_bin;
 use super::Simulation;
 use crate::error::{Result, SphError};
-use crate::hydro::density::BinLimiter;
+use crate::hydro::force::BinLimiter;
 use crate::kernel::with_kernel;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -109,11 +109,9 @@ impl<const D: usize> Simulation<D> {
         let dts = self.particle_timesteps();
         self.blocks.u_floor = self.energy_floor();
         self.blocks.tree_volume = self.tree.leaf_volume();
-        let active = vec![true; n];
         let mut bins: Vec<u8> = dts.iter().map(|&dt| time_bin(dt, length).max(top)).collect();
-        self.blocks.bin = bins.clone(); // the neighbours' bins the limiter sees
-        self.limit_bins(&active, &mut bins)?;
-        self.begin_steps(&active, &bins)
+        self.limit_bins(&mut bins)?;
+        self.begin_steps(&vec![true; n], &bins)
     }
 
     /// The shallowest bin allowed: the segment step `length / 2^k` no longer than `dt_max`.
@@ -125,28 +123,29 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// New bins of the active particles at a segment's start: `k_i >= max_j k_j - 2` over
-    /// their neighbours (Saitoh & Makino 2009, Sec. 2), found by a tree walk of their own (in
-    /// the sub-steps the density loop gathers the same, see [`BinLimiter`]).
-    fn limit_bins(&mut self, active: &[bool], bins: &mut [u8]) -> Result<()> {
+    /// New bins of all particles at a segment's start, limited over every pair within
+    /// `max(h_i, h_j)` (Saitoh & Makino 2009, Sec. 2) by a tree walk of its own (in the
+    /// sub-steps the force loop gathers the same, see [`BinLimiter`]).
+    fn limit_bins(&mut self, bins: &mut [u8]) -> Result<()> {
         let n = self.pos.len();
         let need: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
         let support = self.kernel.support();
         let tree = &self.tree;
-        let (h, running_bins) = (&self.h, &self.blocks.bin);
+        let (h, fresh) = (&self.h, &*bins);
+        // every particle walks its own support: a pair within max(h_i, h_j) is seen from one side
         let deepest: Vec<u8> = (0..n)
             .into_par_iter()
             .map_init(Vec::new, |stack, i| {
                 let mut deepest = 0u8;
-                if active[i] {
-                    tree.for_each_pair(i, support * h[i], stack, |p| {
-                        deepest = deepest.max(running_bins[p.j]);
-                    });
-                }
+                let ask = fresh[i].saturating_sub(SPREAD);
+                tree.for_each_pair(i, support * h[i], stack, |p| {
+                    deepest = deepest.max(fresh[p.j]);
+                    need[p.j].fetch_max(ask, Ordering::Relaxed);
+                });
                 deepest
             })
             .collect();
-        self.apply_limits(active, bins, &deepest, &need)
+        self.apply_limits(&vec![true; n], bins, &deepest, &need)
     }
 
     /// The limiter on the new bins of the active particles: `k_i >= max_j k_j - 2` over their
@@ -324,9 +323,8 @@ impl<const D: usize> Simulation<D> {
         limiter: &BinLimiter<'_>,
     ) -> Result<Vec<u8>> {
         with_kernel!(self.kernel, K => {
-            let deepest = self.density_with_mask::<K>(vel_pred, Some(active), Some(limiter))?;
-            self.forces_with_mask::<K>(vel_pred, u_pred, Some(active))?;
-            Ok(deepest)
+            self.density_with_mask::<K>(vel_pred, Some(active))?;
+            self.forces_with_mask::<K>(vel_pred, u_pred, Some(active), Some(limiter))
         })
     }
 

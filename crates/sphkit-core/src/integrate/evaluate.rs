@@ -4,8 +4,8 @@
 
 use super::Simulation;
 use crate::error::{Result, SphError};
-use crate::hydro::density::{density_loop, BinLimiter};
-use crate::hydro::force::{force_loop, ForceInput};
+use crate::hydro::density::density_loop;
+use crate::hydro::force::{force_loop, BinLimiter, ForceInput};
 use crate::hydro::viscosity::{balsara, switch_rate};
 use crate::kernel::{with_kernel, Kernel};
 use crate::smoothing::HRhoOptions;
@@ -79,25 +79,22 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn density_with<K: Kernel>(&mut self, vel: &[[f64; D]]) -> Result<()> {
-        self.density_with_mask::<K>(vel, None, None).map(|_| ())
+        self.density_with_mask::<K>(vel, None)
     }
 
     fn forces_with<K: Kernel>(&mut self, vel: &[[f64; D]], u: &[f64]) -> Result<()> {
-        self.forces_with_mask::<K>(vel, u, None)
+        self.forces_with_mask::<K>(vel, u, None, None).map(|_| ())
     }
 
     /// The density loop of the `active` particles (all: None); the others keep their values.
-    /// Returns each particle's deepest neighbour bin (with a `limiter`; else zeros).
     pub(super) fn density_with_mask<K: Kernel>(
         &mut self,
         vel: &[[f64; D]],
         active: Option<&[bool]>,
-        limiter: Option<&BinLimiter<'_>>,
-    ) -> Result<Vec<u8>> {
+    ) -> Result<()> {
         let t = Instant::now();
         let hopts = HRhoOptions { eta: self.opts.eta, tol: self.opts.h_tol, max_iter: 100 };
-        let dens =
-            density_loop::<K, D>(&self.tree, &self.mass, vel, &self.h, &hopts, active, limiter);
+        let dens = density_loop::<K, D>(&self.tree, &self.mass, vel, &self.h, &hopts, active);
         let count = dens.iter().filter(|d| !d.converged).count();
         if count > 0 {
             let indices: Vec<usize> = dens
@@ -111,36 +108,61 @@ impl<const D: usize> Simulation<D> {
         }
         let h_new: Vec<f64> = dens.iter().map(|d| d.h).collect();
         crate::particles::check_support_in_box(&self.tree, &h_new, K::SUPPORT)?;
-        for (i, d) in dens.iter().enumerate() {
-            if active.is_some_and(|a| !a[i]) {
-                continue;
-            }
-            self.h[i] = d.h;
-            self.rho[i] = d.rho;
-            self.omega[i] = d.omega;
-            self.div_v[i] = d.div_v;
-            self.curl_v[i] = d.curl_v;
-            self.neighbours[i] = d.neighbours;
-        }
+        let computed = |i: usize| match active {
+            None => true,
+            Some(a) => a[i],
+        };
+        self.h
+            .par_iter_mut()
+            .enumerate()
+            .filter(|(i, _)| computed(*i))
+            .for_each(|(i, v)| *v = dens[i].h);
+        self.rho
+            .par_iter_mut()
+            .enumerate()
+            .filter(|(i, _)| computed(*i))
+            .for_each(|(i, v)| *v = dens[i].rho);
+        self.omega
+            .par_iter_mut()
+            .enumerate()
+            .filter(|(i, _)| computed(*i))
+            .for_each(|(i, v)| *v = dens[i].omega);
+        self.div_v
+            .par_iter_mut()
+            .enumerate()
+            .filter(|(i, _)| computed(*i))
+            .for_each(|(i, v)| *v = dens[i].div_v);
+        self.curl_v
+            .par_iter_mut()
+            .enumerate()
+            .filter(|(i, _)| computed(*i))
+            .for_each(|(i, v)| *v = dens[i].curl_v);
+        self.neighbours
+            .par_iter_mut()
+            .enumerate()
+            .filter(|(i, _)| computed(*i))
+            .for_each(|(i, v)| *v = dens[i].neighbours);
         self.timing.density += t.elapsed().as_secs_f64();
-        Ok(dens.iter().map(|d| d.deepest).collect())
+        Ok(())
     }
 
     /// The force loop of the `active` particles (all: None) with every particle's pressure and
-    /// sound speed from its (predicted) rho and `u`; the others keep their forces.
+    /// sound speed from its (predicted) rho and `u`; the others keep their forces. Returns each
+    /// particle's deepest neighbour bin (with a `limiter`; else zeros).
     pub(super) fn forces_with_mask<K: Kernel>(
         &mut self,
         vel: &[[f64; D]],
         u: &[f64],
         active: Option<&[bool]>,
-    ) -> Result<()> {
+        limiter: Option<&BinLimiter<'_>>,
+    ) -> Result<Vec<u8>> {
         let t = Instant::now();
         let eos = self.eos;
-        for i in 0..self.pos.len() {
-            self.pressure[i] = eos.pressure(self.rho[i], u[i]);
-            self.sound[i] = eos.sound_speed(u[i]);
-        }
+        let rho = &self.rho;
+        self.pressure.par_iter_mut().enumerate().for_each(|(i, p)| *p = eos.pressure(rho[i], u[i]));
+        self.sound.par_iter_mut().zip(u.par_iter()).for_each(|(c, &u)| *c = eos.sound_speed(u));
         let alpha_eff: Vec<f64> = (0..self.pos.len())
+            .into_par_iter()
             .map(|i| {
                 let f = if self.opts.balsara {
                     balsara(self.div_v[i], self.curl_v[i], self.sound[i], self.h[i])
@@ -150,7 +172,7 @@ impl<const D: usize> Simulation<D> {
                 self.alpha[i] * f
             })
             .collect();
-        let support_h: Vec<f64> = self.h.iter().map(|h| K::SUPPORT * h).collect();
+        let support_h: Vec<f64> = self.h.par_iter().map(|h| K::SUPPORT * h).collect();
         let node_reach = self.tree.node_max(&support_h);
         self.timing.integrate += t.elapsed().as_secs_f64();
         let t = Instant::now();
@@ -165,18 +187,33 @@ impl<const D: usize> Simulation<D> {
             sound: &self.sound,
             alpha: &alpha_eff,
         };
-        let forces = force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach, active);
-        for (i, f) in forces.iter().enumerate() {
-            if active.is_some_and(|a| !a[i]) {
-                continue;
-            }
-            self.acc[i] = f.acc;
-            self.dudt[i] = f.dudt;
-            self.v_sig[i] = f.v_sig;
-            self.dalpha[i] =
-                switch_rate(&self.opts, self.alpha[i], self.div_v[i], self.sound[i], self.h[i]);
-        }
+        let forces =
+            force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach, active, limiter);
+        let computed = |i: usize| match active {
+            None => true,
+            Some(a) => a[i],
+        };
+        self.acc
+            .par_iter_mut()
+            .enumerate()
+            .filter(|(i, _)| computed(*i))
+            .for_each(|(i, v)| *v = forces[i].acc);
+        self.dudt
+            .par_iter_mut()
+            .enumerate()
+            .filter(|(i, _)| computed(*i))
+            .for_each(|(i, v)| *v = forces[i].dudt);
+        self.v_sig
+            .par_iter_mut()
+            .enumerate()
+            .filter(|(i, _)| computed(*i))
+            .for_each(|(i, v)| *v = forces[i].v_sig);
+        let (opts, alpha, div_v, sound, h) =
+            (&self.opts, &self.alpha, &self.div_v, &self.sound, &self.h);
+        self.dalpha.par_iter_mut().enumerate().filter(|(i, _)| computed(*i)).for_each(|(i, v)| {
+            *v = switch_rate(opts, alpha[i], div_v[i], sound[i], h[i]);
+        });
         self.timing.force += t.elapsed().as_secs_f64();
-        Ok(())
+        Ok(forces.iter().map(|f| f.deepest).collect())
     }
 }
