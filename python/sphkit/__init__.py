@@ -20,7 +20,7 @@ if _core.__version__ != __version__:  # pragma: no cover - only with a stale bui
         "rebuild the compiled module (`maturin develop --release`)"
     )
 
-from . import exact, plot, problems  # noqa: E402
+from . import exact, ics, plot, problems  # noqa: E402
 from ._core import SmoothingLengthNotConverged, TimestepTooSmall  # noqa: E402
 from .io import load, write_snapshot  # noqa: E402
 from .kernels import Kernel, kernel_names  # noqa: E402
@@ -49,6 +49,7 @@ __all__ = [
     "density",
     "divergence",
     "exact",
+    "ics",
     "plot",
     "problems",
     "gradient",

@@ -16,6 +16,7 @@
 pub mod density;
 pub mod eos;
 pub mod error;
+pub mod glass;
 pub mod hydro;
 pub mod integrate;
 pub mod kernel;

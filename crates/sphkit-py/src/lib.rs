@@ -7,6 +7,7 @@
 use pyo3::prelude::*;
 
 mod errors;
+mod glass;
 mod kernels;
 mod sim;
 mod sph;
@@ -32,6 +33,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     tree::register(m)?;
     sph::register(m)?;
     sim::register(m)?;
+    glass::register(m)?;
     Ok(())
 }
 

@@ -1,0 +1,89 @@
+"""Glass initial conditions (``sphkit.ics.glass``): uniform SPH density, disorder, seeds, tiling,
+bad input."""
+
+import numpy as np
+import pytest
+
+import sphkit
+from sphkit import ics
+
+# the issue's bars: the SPH density at the simulation's defaults (h-rho iteration, eta = 2.4,
+# cubic spline) scatters by <= 1e-3 rms and <= 5e-3 at worst
+RMS_TOL, MAX_TOL = 1e-3, 5e-3
+
+
+def density_scatter(pos, dim, boxsize=1.0):
+    n = len(pos)
+    mass = np.full(n, boxsize**dim / n)
+    box = [boxsize] * dim
+    h = sphkit.smoothing_length(pos, mass=mass, eta=2.4, boxsize=box)
+    rho = sphkit.density(pos, mass, h=h, boxsize=box)
+    rel = rho / rho.mean() - 1.0
+    return float(np.sqrt(np.mean(rel**2))), float(np.abs(rel).max())
+
+
+@pytest.mark.parametrize("n, dim", [(32, 2), (16, 3)])
+def test_glass_density_is_uniform(n, dim):
+    pos = ics.glass(n, dim)
+    assert pos.shape == (n**dim, dim)
+    assert np.all((pos >= 0.0) & (pos < 1.0))
+    rms, worst = density_scatter(pos, dim)
+    print(f"\nglass {n}^{dim}: density scatter rms {rms:.2e} (<= {RMS_TOL:.0e}), max {worst:.2e}")
+    assert rms <= RMS_TOL and worst <= MAX_TOL
+
+
+def test_glass_has_no_lattice_directions():
+    """Bond angles of nearest-neighbour pairs spread evenly over [0, 90) degrees (a square
+    lattice puts them all at 0)."""
+    pos = ics.glass(32, 2)
+    tree = sphkit.KDTree(pos, boxsize=[1.0, 1.0])
+    _, idx = tree.query(pos, k=2)
+    d = pos[idx[:, 1]] - pos
+    d -= np.round(d)
+    angle = np.degrees(np.arctan2(d[:, 1], d[:, 0])) % 90.0
+    counts, _ = np.histogram(angle, bins=9, range=(0, 90))
+    spread = counts.max() / counts.mean() - 1.0
+    print(f"\nnearest-neighbour bond angles, 9 bins: {counts.tolist()} (spread {spread:.2f})")
+    assert spread < 0.3
+
+
+def test_glass_seed_reproduces_and_copies():
+    a = ics.glass(12, 2, seed=1)
+    a[:] = -1.0  # the caller's copy: the cached glass is untouched
+    b, c = ics.glass(12, 2, seed=1), ics.glass(12, 2, seed=1)
+    assert np.array_equal(b, c) and b.min() >= 0.0
+    assert not np.array_equal(b, ics.glass(12, 2, seed=2))
+
+
+def test_glass_scales_with_boxsize():
+    assert np.array_equal(ics.glass(12, 2, boxsize=3.0), 3.0 * ics.glass(12, 2))
+
+
+def test_large_glasses_tile_a_smaller_one(monkeypatch):
+    monkeypatch.setitem(ics.TILE, 2, 16)
+    pos = ics.glass(32, 2)
+    tile = ics.glass(16, 2)
+    assert pos.shape == (1024, 2)
+    # the lower-left quarter is the tile, shrunk
+    corner = pos[(pos[:, 0] < 0.5) & (pos[:, 1] < 0.5)]
+    assert np.array_equal(np.sort(corner, axis=0), np.sort(tile / 2.0, axis=0))
+    rms, worst = density_scatter(pos, 2)
+    rms_tile, _ = density_scatter(tile, 2)
+    print(f"\ntiled 2x2 glass: scatter rms {rms:.2e} (tile alone {rms_tile:.2e})")
+    assert rms <= RMS_TOL and worst <= MAX_TOL
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, match",
+    [
+        ({"n": 4, "dim": 2}, ValueError, "n must be >= 6"),
+        ({"n": 8.5, "dim": 2}, TypeError, "n must be an integer"),
+        ({"n": 8, "dim": 4}, ValueError, "dim must be 1, 2 or 3"),
+        ({"n": 8, "dim": 2, "boxsize": -1.0}, ValueError, "boxsize"),
+        ({"n": 8, "dim": 2, "boxsize": np.nan}, ValueError, "boxsize"),
+        ({"n": 8, "dim": 2, "seed": 1.5}, TypeError, "seed"),
+    ],
+)
+def test_glass_bad_input(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        ics.glass(**kwargs)
