@@ -108,40 +108,12 @@ impl<const D: usize> Simulation<D> {
         }
         let h_new: Vec<f64> = dens.iter().map(|d| d.h).collect();
         crate::particles::check_support_in_box(&self.tree, &h_new, K::SUPPORT)?;
-        let computed = |i: usize| match active {
-            None => true,
-            Some(a) => a[i],
-        };
-        self.h
-            .par_iter_mut()
-            .enumerate()
-            .filter(|(i, _)| computed(*i))
-            .for_each(|(i, v)| *v = dens[i].h);
-        self.rho
-            .par_iter_mut()
-            .enumerate()
-            .filter(|(i, _)| computed(*i))
-            .for_each(|(i, v)| *v = dens[i].rho);
-        self.omega
-            .par_iter_mut()
-            .enumerate()
-            .filter(|(i, _)| computed(*i))
-            .for_each(|(i, v)| *v = dens[i].omega);
-        self.div_v
-            .par_iter_mut()
-            .enumerate()
-            .filter(|(i, _)| computed(*i))
-            .for_each(|(i, v)| *v = dens[i].div_v);
-        self.curl_v
-            .par_iter_mut()
-            .enumerate()
-            .filter(|(i, _)| computed(*i))
-            .for_each(|(i, v)| *v = dens[i].curl_v);
-        self.neighbours
-            .par_iter_mut()
-            .enumerate()
-            .filter(|(i, _)| computed(*i))
-            .for_each(|(i, v)| *v = dens[i].neighbours);
+        set_computed(&mut self.h, active, |i| dens[i].h);
+        set_computed(&mut self.rho, active, |i| dens[i].rho);
+        set_computed(&mut self.omega, active, |i| dens[i].omega);
+        set_computed(&mut self.div_v, active, |i| dens[i].div_v);
+        set_computed(&mut self.curl_v, active, |i| dens[i].curl_v);
+        set_computed(&mut self.neighbours, active, |i| dens[i].neighbours);
         self.timing.density += t.elapsed().as_secs_f64();
         Ok(())
     }
@@ -189,31 +161,28 @@ impl<const D: usize> Simulation<D> {
         };
         let forces =
             force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach, active, limiter);
-        let computed = |i: usize| match active {
-            None => true,
-            Some(a) => a[i],
-        };
-        self.acc
-            .par_iter_mut()
-            .enumerate()
-            .filter(|(i, _)| computed(*i))
-            .for_each(|(i, v)| *v = forces[i].acc);
-        self.dudt
-            .par_iter_mut()
-            .enumerate()
-            .filter(|(i, _)| computed(*i))
-            .for_each(|(i, v)| *v = forces[i].dudt);
-        self.v_sig
-            .par_iter_mut()
-            .enumerate()
-            .filter(|(i, _)| computed(*i))
-            .for_each(|(i, v)| *v = forces[i].v_sig);
+        set_computed(&mut self.acc, active, |i| forces[i].acc);
+        set_computed(&mut self.dudt, active, |i| forces[i].dudt);
+        set_computed(&mut self.v_sig, active, |i| forces[i].v_sig);
         let (opts, alpha, div_v, sound, h) =
             (&self.opts, &self.alpha, &self.div_v, &self.sound, &self.h);
-        self.dalpha.par_iter_mut().enumerate().filter(|(i, _)| computed(*i)).for_each(|(i, v)| {
-            *v = switch_rate(opts, alpha[i], div_v[i], sound[i], h[i]);
+        set_computed(&mut self.dalpha, active, |i| {
+            switch_rate(opts, alpha[i], div_v[i], sound[i], h[i])
         });
         self.timing.force += t.elapsed().as_secs_f64();
         Ok(forces.iter().map(|f| f.deepest).collect())
     }
+}
+
+/// `field[i] = value(i)` for the computed particles (`active`, or all), in parallel.
+fn set_computed<T: Send>(
+    field: &mut [T],
+    active: Option<&[bool]>,
+    value: impl Fn(usize) -> T + Sync + Send,
+) {
+    field.par_iter_mut().enumerate().for_each(|(i, v)| {
+        if active.map_or(true, |a| a[i]) {
+            *v = value(i);
+        }
+    });
 }
