@@ -99,7 +99,6 @@ def _unit_glass(n: int, dim: int, seed: int) -> np.ndarray:
     pos, _ = _core.relax_glass(
         np.ascontiguousarray(start),
         [1.0] * dim,
-        None,
         "cubic_spline",
         2.4,
         ITERATIONS[dim],

@@ -1,11 +1,12 @@
 //! Glass initial conditions: equal-mass particles in a periodic box moved until their SPH
 //! density is uniform, by displacements down the SPH density gradient (the relaxation of
-//! Diehl et al. 2015, PASA 32, e048, Sec. 3, with a fixed smoothing length; Arth et al. 2019,
-//! arXiv:1907.11250, Sec. 2.2, use the same idea towards a target density).
+//! Diehl et al. 2015, PASA 32, e048, Sec. 3, with a fixed smoothing length). Uniform glasses
+//! only: an uneven target needs h from the target density and the target re-evaluated where
+//! the particles move, which this does not do.
 //!
 //! One iteration: `rho_i = sum_j m W(r_ij, h)` and `grad rho_i = sum_j m F(r_ij, h) rhat_ij`
 //! over the neighbours in the periodic box (h the support radius, the same for all, from the
-//! mean spacing), then `x_i -= step * h^2 * grad rho_i / rho_target(x_i)`, wrapped into the box.
+//! mean spacing), then the displacement of [`relax`], wrapped into the box.
 //! Each particle's sums run over its neighbours in tree order, so the result does not depend
 //! on the number of threads.
 
@@ -24,7 +25,7 @@ pub struct GlassOptions {
     pub max_iter: usize,
     /// Step size: a displacement of `step * h * (relative density excess)` per iteration.
     pub step: f64,
-    /// Stop when the rms relative deviation of the density from its target is below this.
+    /// Stop when the rms relative deviation of the density from its mean is below this.
     pub tol: f64,
     /// Share of the last displacement carried into the next (heavy-ball momentum, Polyak 1964:
     /// long-wavelength errors then decay as damped waves instead of diffusing away).
@@ -58,12 +59,10 @@ pub struct Glass<const D: usize> {
     pub history: Vec<f64>,
 }
 
-/// Relax `pos` (in `[0, boxsize)`, equal masses) towards the density `target(x)` relative to
-/// the mean (1 everywhere for a uniform glass).
+/// Relax `pos` (in `[0, boxsize)`, equal masses) towards a uniform density.
 pub fn relax<K: Kernel, const D: usize>(
     pos: &[[f64; D]],
     boxsize: [f64; D],
-    target: Option<&[f64]>,
     opts: &GlassOptions,
 ) -> Result<Glass<D>> {
     let n = pos.len();
@@ -81,11 +80,6 @@ pub fn relax<K: Kernel, const D: usize>(
             "eta, step, p_start and p_end must be > 0, tol >= 0",
         ));
     }
-    if let Some(t) = target {
-        if t.len() != n || t.iter().any(|&v| !(v > 0.0 && v.is_finite())) {
-            return Err(SphError::invalid("target", "must be n finite values > 0"));
-        }
-    }
     let periodic = Periodic::new(boxsize)?;
     let volume: f64 = boxsize.iter().product();
     let spacing = (volume / n as f64).powf(1.0 / D as f64);
@@ -101,14 +95,11 @@ pub fn relax<K: Kernel, const D: usize>(
     let mass = 1.0 / n as f64; // mean density 1 / volume
     let rho_mean = 1.0 / volume;
     let mut pos = pos.to_vec();
-    // the target of each particle, carried along (relative to the mean)
-    let mut goal: Vec<f64> = target.map_or_else(|| vec![1.0; n], |t| t.to_vec());
     let mut history = Vec::new();
     let mut velocity = vec![[0.0; D]; n];
     for it in 0..=opts.max_iter {
         let tree = KdTree::new(&pos, Some(boxsize), DEFAULT_LEAFSIZE)?;
         let perm = tree.permutation();
-        goal = perm.iter().map(|&p| goal[p as usize]).collect();
         velocity = perm.iter().map(|&p| velocity[p as usize]).collect();
         // rho_i = sum_j m W(r_ij, h)
         let rho: Vec<f64> = (0..n)
@@ -119,20 +110,18 @@ pub fn relax<K: Kernel, const D: usize>(
                 rho
             })
             .collect();
-        // the relative excess delta_i = rho_i / (s rho_target,i) - 1, s the mean of rho / target
-        // (an SPH sum over a uniform glass is a little off the mean density: only the scatter
-        // can be removed)
-        let s = rho.iter().zip(&goal).map(|(r, g)| r / g).sum::<f64>() / n as f64;
-        let delta: Vec<f64> = rho.iter().zip(&goal).map(|(r, g)| r / (s * g) - 1.0).collect();
+        // the relative excess delta_i = rho_i / s - 1 about the mean s of the rho_i (an SPH sum
+        // over a uniform glass is a little off the mean density: only the scatter can go)
+        let s = rho.iter().sum::<f64>() / n as f64;
+        let delta: Vec<f64> = rho.iter().map(|r| r / s - 1.0).collect();
         let rms = (delta.iter().map(|d| d * d).sum::<f64>() / n as f64).sqrt();
         history.push(rms);
         pos = tree.points().to_vec();
         if rms <= opts.tol || it == opts.max_iter {
             break;
         }
-        // a pressure P = rho_mean (delta) pushes particles apart where the density is high:
-        // x_i -= step h^2 sum_j m (delta_i + delta_j) grad_i W_ij / rho_mean
-        // (the SPH pressure force with P / rho^2 ~ delta / rho_mean, P12 eq. 64, as a displacement)
+        // x_i -= step h^2 sum_j m (2 p0 + delta_i + delta_j) grad_i W_ij / rho_mean: the SPH
+        // pressure force (P12 eq. 64) with P / rho^2 ~ (p0 + delta) / rho_mean, as a displacement
         // a background pressure keeps particles apart where the density is already even (no
         // pairing); it falls geometrically from `p_start` to `p_end` over the iterations
         let frac = it as f64 / opts.max_iter.max(1) as f64;
@@ -173,10 +162,9 @@ pub fn relax_with<const D: usize>(
     kernel: KernelKind,
     pos: &[[f64; D]],
     boxsize: [f64; D],
-    target: Option<&[f64]>,
     opts: &GlassOptions,
 ) -> Result<Glass<D>> {
-    with_kernel!(kernel, K => relax::<K, D>(pos, boxsize, target, opts))
+    with_kernel!(kernel, K => relax::<K, D>(pos, boxsize, opts))
 }
 
 #[cfg(test)]
@@ -204,7 +192,7 @@ mod tests {
     fn relaxation_makes_the_density_uniform() {
         let start = jittered(24, 3);
         let opts = GlassOptions { max_iter: 200, ..GlassOptions::default() };
-        let g = relax::<CubicSpline, 2>(&start, [1.0, 1.0], None, &opts).unwrap();
+        let g = relax::<CubicSpline, 2>(&start, [1.0, 1.0], &opts).unwrap();
         let (first, last) = (g.history[0], *g.history.last().unwrap());
         assert!(first > 0.02, "a jittered start is far from uniform: {first}");
         assert!(last < 1e-3, "rms density deviation {first} -> {last}");
@@ -220,7 +208,7 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| relax::<CubicSpline, 2>(&start, [1.0, 1.0], None, &opts).unwrap())
+                .install(|| relax::<CubicSpline, 2>(&start, [1.0, 1.0], &opts).unwrap())
         };
         let (a, b) = (run(1), run(2));
         assert_eq!(a.pos, b.pos);
@@ -230,11 +218,9 @@ mod tests {
     #[test]
     fn bad_options_are_refused() {
         let start = jittered(4, 1);
-        assert!(
-            relax::<CubicSpline, 2>(&start, [1.0, 1.0], None, &GlassOptions::default()).is_err()
-        );
+        assert!(relax::<CubicSpline, 2>(&start, [1.0, 1.0], &GlassOptions::default()).is_err());
         let start = jittered(16, 1);
         let bad = GlassOptions { step: 0.0, ..GlassOptions::default() };
-        assert!(relax::<CubicSpline, 2>(&start, [1.0, 1.0], None, &bad).is_err());
+        assert!(relax::<CubicSpline, 2>(&start, [1.0, 1.0], &bad).is_err());
     }
 }

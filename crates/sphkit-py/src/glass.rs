@@ -2,7 +2,7 @@
 
 use crate::errors::run;
 use crate::tree::points_shape;
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
 use sphkit_core::glass::{relax_with, GlassOptions};
 use sphkit_core::space::as_points;
@@ -18,13 +18,12 @@ type Relaxed<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
 
 /// Relaxed positions (any order) and the rms relative density deviation per iteration.
 #[pyfunction]
-#[pyo3(signature = (pos, boxsize, target, kernel, eta, max_iter, step, tol, damping, p_start, p_end))]
+#[pyo3(signature = (pos, boxsize, kernel, eta, max_iter, step, tol, damping, p_start, p_end))]
 #[allow(clippy::too_many_arguments)]
 fn relax_glass<'py>(
     py: Python<'py>,
     pos: PyReadonlyArray2<'py, f64>,
     boxsize: Vec<f64>,
-    target: Option<PyReadonlyArray1<'py, f64>>,
     kernel: &str,
     eta: f64,
     max_iter: usize,
@@ -37,7 +36,6 @@ fn relax_glass<'py>(
     let kind = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
     let (n, dim) = points_shape(&pos, "pos")?;
     let flat = pos.as_slice()?;
-    let target = target.as_ref().map(|t| t.as_slice()).transpose()?;
     let opts = GlassOptions { eta, max_iter, step, tol, damping, p_start, p_end };
     let (out, history) = run(py, || {
         with_dim!(dim, D => {
@@ -49,7 +47,7 @@ fn relax_glass<'py>(
                 ));
             }
             b.copy_from_slice(&boxsize);
-            let g = relax_with::<D>(kind, as_points(flat)?, b, target, &opts)?;
+            let g = relax_with::<D>(kind, as_points(flat)?, b, &opts)?;
             Ok((g.pos.iter().flatten().copied().collect::<Vec<f64>>(), g.history))
         })
     })?;

@@ -70,10 +70,7 @@ pub fn from_dict<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<State<D>> {
             internal: int[k],
         })
         .collect();
-    let t = vector::<f64>(d, "timing")?;
-    if t.len() != 4 {
-        return Err(PyValueError::new_err("state: timing needs 4 entries"));
-    }
+    let t = fixed::<4>(d, "timing")?;
     Ok(State {
         id: vector(d, "id")?,
         pos: points(d, "pos")?,
@@ -92,10 +89,7 @@ pub fn from_dict<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<State<D>> {
 }
 
 fn blocks<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Blocks<D>> {
-    let seg = vector::<f64>(d, "blocks_segment")?;
-    if seg.len() != 4 {
-        return Err(PyValueError::new_err("state: blocks_segment needs 4 entries"));
-    }
+    let seg = fixed::<4>(d, "blocks_segment")?;
     Ok(Blocks {
         ti_begin: vector(d, "blocks_ti_begin")?,
         ti_end: vector(d, "blocks_ti_end")?,
@@ -144,4 +138,10 @@ fn points<const D: usize>(d: &Bound<'_, PyDict>, name: &str) -> PyResult<Vec<[f6
 /// A flat row-major vector as an (n, c) array.
 pub fn rows(py: Python<'_>, v: Vec<f64>, n: usize, c: usize) -> PyResult<Bound<'_, PyArray2<f64>>> {
     v.into_pyarray(py).reshape([n, c])
+}
+
+/// A float vector of exactly `N` entries.
+fn fixed<const N: usize>(d: &Bound<'_, PyDict>, key: &str) -> PyResult<[f64; N]> {
+    let v = vector::<f64>(d, key)?;
+    v.try_into().map_err(|_| PyValueError::new_err(format!("state: {key} needs {N} entries")))
 }
