@@ -22,7 +22,11 @@ One JSON line per n, printed when its run ends:
 - ``timing_s`` and ``timing_frac``: ``sim.timing()`` (wall seconds in tree builds, density
   loops, force loops and the rest of the step) and their shares of wall_s;
 - ``energy_error``: largest |E_total - E_total(0)| / E_total(0) over the steps (with individual
-  steps, between synchronisations, from the predicted v and u); ``energy_error_final`` at t_end;
+  steps, between synchronisations, from the predicted v and u: a sawtooth of up to ~2e-3 at
+  32^3 that the synchronised state does not show); ``energy_error_final`` at t_end;
+  ``energy_error_sync``: largest error at the ``--segments`` synchronisation times (t_end split
+  evenly; more segments cap the individual steps at the segment length, so the default of 1
+  keeps the update count comparable);
   ``momentum_error``: largest |sum m v| over the steps / final sum m |v|;
 - ``peak_radius``: the centre of the radial bin (50 bins over r < 0.5) of largest mean
   density, beside ``shock_radius`` = ``sphkit.exact.sedov_shock_radius(t_end)``, and
@@ -66,7 +70,9 @@ def peak_radius(pos: np.ndarray, rho: np.ndarray) -> float:
     return float(0.5 * (edges[:-1] + edges[1:])[np.argmax(mean)])
 
 
-def run_case(n: int, t_end: float, progress: bool, timesteps: str = "global") -> dict:
+def run_case(
+    n: int, t_end: float, progress: bool, timesteps: str = "global", segments: int = 1
+) -> dict:
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
     sim = sphkit.problems.sedov(dim=3, n=n, timesteps=timesteps)
@@ -74,7 +80,11 @@ def run_case(n: int, t_end: float, progress: bool, timesteps: str = "global") ->
     updates0 = sim.updates
     timing0 = sim.timing()
     wall0, cpu0 = time.perf_counter(), time.process_time()
-    sim.run(t_end, progress=progress)
+    e0 = float(sim.diagnostics()["total"][0])
+    sync_errors = []
+    for k in range(1, segments + 1):
+        sim.run(t_end * k / segments, progress=progress)
+        sync_errors.append(abs(float(sim.diagnostics()["total"][-1]) - e0) / abs(e0))
     wall_s, cpu_s = time.perf_counter() - wall0, time.process_time() - cpu0
     updates = sim.updates - updates0
     timing = {k: v - timing0.get(k, 0.0) for k, v in sim.timing().items()}
@@ -103,6 +113,8 @@ def run_case(n: int, t_end: float, progress: bool, timesteps: str = "global") ->
         "timing_frac": {k: round(v / wall_s, 3) for k, v in timing.items()},
         "energy_error": float(np.max(np.abs(total - total[0])) / abs(total[0])),
         "energy_error_final": float((total[-1] - total[0]) / abs(total[0])),
+        "energy_error_sync": max(sync_errors),
+        "segments": segments,
         "momentum_error": float(np.max(np.sqrt((d["momentum"] ** 2).sum(1))) / scale),
         "peak_radius": peak,
         "shock_radius": round(shock, 5),
@@ -126,12 +138,22 @@ def main(argv=None) -> None:
         default=["global"],
         help="time-step schemes to run (default global)",
     )
+    parser.add_argument(
+        "--segments",
+        type=int,
+        default=1,
+        help="synchronisation times: t_end split into this many runs (default 1)",
+    )
     args = parser.parse_args(argv)
+    if args.segments < 1:
+        parser.error(f"--segments: must be >= 1, got {args.segments}")
     for n in args.n:
         if n < 4:
             parser.error(f"--n: must be >= 4, got {n}")
         for scheme in args.timesteps:
-            line = run_case(n, args.t_end, progress=not args.quiet, timesteps=scheme)
+            line = run_case(
+                n, args.t_end, progress=not args.quiet, timesteps=scheme, segments=args.segments
+            )
             print(json.dumps(line), flush=True)
     sys.stdout.flush()
 
