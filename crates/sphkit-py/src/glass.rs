@@ -4,7 +4,7 @@ use crate::errors::run;
 use crate::tree::points_shape;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
-use sphkit_core::glass::{relax_with, settle_with, GlassOptions};
+use sphkit_core::glass::{relax_with, settle_with, GlassOptions, Settling};
 use sphkit_core::space::as_points;
 use sphkit_core::{with_dim, KernelKind};
 
@@ -77,10 +77,11 @@ fn settle_glass<'py>(
     let (n, dim) = points_shape(&pos, "pos")?;
     let flat = pos.as_slice()?;
     let c2 = c2.as_ref().map(|c| c.as_slice()).transpose()?;
+    let settling = Settling { eta, iterations, step, damping };
     let (out, history) = run(py, || {
         with_dim!(dim, D => {
             let b = box_of::<D>(&boxsize)?;
-            let g = settle_with::<D>(kind, as_points(flat)?, b, eta, c2, iterations, step, damping)?;
+            let g = settle_with::<D>(kind, as_points(flat)?, b, c2, &settling)?;
             Ok((g.pos.iter().flatten().copied().collect::<Vec<f64>>(), g.history))
         })
     })?;

@@ -13,7 +13,7 @@
 
 mod settle;
 
-pub use settle::{settle, settle_with};
+pub use settle::{settle, settle_with, Settling};
 
 use crate::error::{Result, SphError};
 use crate::kernel::{with_kernel, Kernel, KernelKind};
@@ -221,19 +221,23 @@ mod tests {
         assert_eq!(a.history, b.history);
     }
 
+    fn settling(iterations: usize, damping: f64) -> Settling {
+        Settling { eta: 2.4, iterations, step: 0.03, damping }
+    }
+
     #[test]
     fn settling_removes_the_forces_of_a_uniform_pressure() {
         let start = jittered(24, 5);
         let uniform =
             relax::<CubicSpline, 2>(&start, [1.0, 1.0], &GlassOptions::default()).unwrap();
         let g =
-            settle::<CubicSpline, 2>(&uniform.pos, [1.0, 1.0], 2.4, None, 300, 0.03, 0.95).unwrap();
+            settle::<CubicSpline, 2>(&uniform.pos, [1.0, 1.0], None, &settling(300, 0.95)).unwrap();
         let (first, last) = (g.history[0], *g.history.last().unwrap());
         assert!(first > 0.01, "a uniform-density glass is not force-free: {first}");
         assert!(last < 0.1 * first, "force residual {first} -> {last}");
         assert!(g.pos.iter().all(|x| x.iter().all(|&c| (0.0..1.0).contains(&c))));
         assert!(
-            settle::<CubicSpline, 2>(&uniform.pos, [1.0, 1.0], 2.4, None, 1, 0.03, 1.0).is_err()
+            settle::<CubicSpline, 2>(&uniform.pos, [1.0, 1.0], None, &settling(1, 1.0)).is_err()
         );
     }
 

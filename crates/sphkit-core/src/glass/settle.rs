@@ -12,6 +12,19 @@ use crate::space::Periodic;
 use crate::tree::{KdTree, DEFAULT_LEAFSIZE};
 use rayon::prelude::*;
 
+/// How [`settle`] iterates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settling {
+    /// `h = eta (m / rho)^(1/d)` of the density loop.
+    pub eta: f64,
+    /// Iterations.
+    pub iterations: usize,
+    /// Displacement per iteration, `step h^2 a / c^2`.
+    pub step: f64,
+    /// Share of the last displacement kept, in [0, 1).
+    pub damping: f64,
+}
+
 /// Settle a glass into the static equilibrium of the simulation's own pressure forces: a
 /// uniform density is not enough, since the SPH force of a uniform pressure (grad-h form, each
 /// particle's own h from the h-rho iteration) does not vanish on a disordered set, and a glass
@@ -25,12 +38,10 @@ use rayon::prelude::*;
 pub fn settle<K: Kernel, const D: usize>(
     pos: &[[f64; D]],
     boxsize: [f64; D],
-    eta: f64,
     c2: Option<&[f64]>,
-    iterations: usize,
-    step: f64,
-    damping: f64,
+    o: &Settling,
 ) -> Result<Glass<D>> {
+    let Settling { eta, iterations, step, damping } = *o;
     let n = pos.len();
     if n < 2 || !(eta > 0.0 && step > 0.0 && (0.0..1.0).contains(&damping)) {
         return Err(SphError::invalid(
@@ -116,16 +127,12 @@ pub fn settle<K: Kernel, const D: usize>(
 }
 
 /// [`settle`] with the kernel chosen at run time.
-#[allow(clippy::too_many_arguments)]
 pub fn settle_with<const D: usize>(
     kernel: KernelKind,
     pos: &[[f64; D]],
     boxsize: [f64; D],
-    eta: f64,
     c2: Option<&[f64]>,
-    iterations: usize,
-    step: f64,
-    damping: f64,
+    o: &Settling,
 ) -> Result<Glass<D>> {
-    with_kernel!(kernel, K => settle::<K, D>(pos, boxsize, eta, c2, iterations, step, damping))
+    with_kernel!(kernel, K => settle::<K, D>(pos, boxsize, c2, o))
 }
