@@ -20,7 +20,7 @@ if _core.__version__ != __version__:  # pragma: no cover - only with a stale bui
         "rebuild the compiled module (`maturin develop --release`)"
     )
 
-from . import analysis, exact, ics, plot, problems  # noqa: E402
+from . import analysis, exact, ics, plot, problems, render  # noqa: E402
 from ._core import SmoothingLengthNotConverged, TimestepTooSmall  # noqa: E402
 from .io import load, write_snapshot  # noqa: E402
 from .kernels import Kernel, kernel_names  # noqa: E402
@@ -53,6 +53,7 @@ __all__ = [
     "ics",
     "plot",
     "problems",
+    "render",
     "gradient",
     "interpolate",
     "kernel_names",

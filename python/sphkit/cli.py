@@ -1,4 +1,4 @@
-"""The ``sphkit`` command line: ``sphkit run``, ``sphkit demo``, ``sphkit homework``.
+"""The ``sphkit`` command line: ``sphkit run``, ``plot``, ``movie``, ``demo``, ``homework``.
 
 User errors (bad parameters, unreadable files, an output folder in the way) print one line,
 ``sphkit: error: ...``, and exit with status 2, without a traceback.
@@ -83,6 +83,107 @@ def _add_run(sub) -> None:
     run.set_defaults(func=_run)
 
 
+def _view(args: argparse.Namespace):
+    from .plot.images import View
+
+    axis = "xyz".index(args.projection)
+    region = None if args.region is None else tuple(args.region)
+    if args.resolution < 1:
+        raise ValueError(f"--resolution: must be >= 1, got {args.resolution}")
+    return View(
+        field=args.field,
+        axis=axis,
+        slice_at=args.slice,
+        region=region,
+        resolution=args.resolution,
+        log=args.log,
+        cmap=args.cmap,
+    )
+
+
+def _plot(args: argparse.Namespace) -> int:
+    """One image of one snapshot."""
+    from .io import load
+    from .plot.images import plot_image
+
+    view = _view(args)
+    snap = load(args.snapshot)
+    out = args.out or str(Path(args.snapshot).with_suffix(".png"))
+    print(f"wrote {plot_image(snap, view, out)}")
+    return 0
+
+
+def _movie(args: argparse.Namespace) -> int:
+    """All snapshots of a run to one animation."""
+    from .plot.images import make_movie
+
+    view = _view(args)
+    folder = Path(args.output_dir)
+    if not folder.is_dir():
+        raise ValueError(f"{folder}: no such folder")
+    paths = sorted(folder.glob(args.pattern))
+    if not paths:
+        raise ValueError(f"{folder}: no snapshots matching {args.pattern!r}")
+    out = args.out or str(folder / "movie.gif")
+
+    def progress(k, n):
+        if not args.quiet:
+            print(f"\rframe {k}/{n}", end="", file=sys.stderr, flush=True)
+
+    path = make_movie(paths, view, out, fps=args.fps, progress=progress)
+    if not args.quiet:
+        print(file=sys.stderr)
+    print(f"wrote {path} ({len(paths)} frames)")
+    return 0
+
+
+def _add_view_options(p) -> None:
+    p.add_argument(
+        "--field",
+        default="density",
+        help="density (column density, or density in a slice), speed, or a scalar field of the "
+        "snapshot (u, P, alpha, ...: mass-weighted projection or slice interpolant)",
+    )
+    p.add_argument(
+        "--projection", choices=("x", "y", "z"), default="z", help="line of sight (default z)"
+    )
+    p.add_argument(
+        "--slice", type=float, default=None, metavar="Z", help="slice at this coordinate"
+    )
+    p.add_argument(
+        "--region", type=float, nargs=4, metavar=("X0", "X1", "Y0", "Y1"), help="image region"
+    )
+    p.add_argument("--resolution", type=int, default=512, help="pixels per axis (default 512)")
+    p.add_argument("--log", action="store_true", help="logarithmic colour scale")
+    p.add_argument("--cmap", default="viridis", help="matplotlib colour map (default viridis)")
+
+
+def _add_plot(sub) -> None:
+    plot = sub.add_parser(
+        "plot",
+        help="draw a projection or slice of a snapshot",
+        description="Draw the column density (or a slice, or another field) of a snapshot with "
+        "sphkit's exact SPH projection, with a colour bar, axis labels and the time.",
+    )
+    plot.add_argument("snapshot", help="an HDF5 snapshot (sphkit's or SWIFT's)")
+    plot.add_argument("-o", dest="out", default=None, help="output PNG (default: beside the file)")
+    _add_view_options(plot)
+    plot.set_defaults(func=_plot)
+    movie = sub.add_parser(
+        "movie",
+        help="animate all snapshots of a run",
+        description="Draw every snapshot in OUTPUT_DIR with one colour scale and write an "
+        "animation: GIF (Pillow), or MP4 where imageio-ffmpeg is installed.",
+    )
+    movie.add_argument("output_dir", help="the run's output folder")
+    movie.add_argument("-o", dest="out", default=None, help="movie file (.gif or .mp4)")
+    movie.add_argument("--pattern", default="*.hdf5", help="snapshot files (default *.hdf5)")
+    movie.add_argument("--fps", type=float, default=8.0, help="frames per second (default 8)")
+    movie.add_argument("--quiet", action="store_true", help="no progress")
+    _add_view_options(movie)
+    movie.set_defaults(func=_movie)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sphkit", description="Smoothed Particle Hydrodynamics")
     parser.add_argument(
@@ -90,6 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
     _add_run(sub)
+    _add_plot(sub)
     demo = sub.add_parser(
         "demo", help="run the 3D Sod shock tube and plot it against the exact solution"
     )

@@ -47,7 +47,7 @@ def sod(dim: int = 1, n: int = 800, width: int = 16, kernel: str = "cubic_spline
     """The Sod shock tube in the periodic tube ``[-1, 1)``: left (x < 0) rho = 1, P = 1; right
     rho = 0.125, P = 0.1; gamma = 1.4; equal-mass particles, ``n`` per unit length on the
     dense side. The periodic tube has a second, mirrored discontinuity at x = +-1 whose waves
-    stay outside |x| < 0.4 until t = 0.2.
+    stay outside ``|x| < 0.4`` until t = 0.2.
 
     In 1D the tube defaults to ``eta = 2.0`` (4 neighbours): at n = 800, t = 0.2 the viscosity
     switch gives L1(rho) = 0.0030 against 0.0031 for a constant alpha = 1; with the library's

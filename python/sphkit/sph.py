@@ -203,12 +203,72 @@ def _estimate(pos, mass, field, h, rho, kernel, k, boxsize, what, workers):
 
 
 def interpolate(
-    pos, mass, field, h=None, rho=None, kernel="cubic_spline", k=32, boxsize=None, *, workers=None
+    pos,
+    mass=None,
+    field=None,
+    h=None,
+    rho=None,
+    kernel=None,
+    k=32,
+    boxsize=None,
+    *,
+    at=None,
+    normalise: bool = False,
+    workers=None,
 ):
-    """SPH interpolant ``A_i = sum_j m_j / rho_j A_j W_ij`` of a field at the particles.
+    """SPH interpolant ``A_i = sum_j m_j / rho_j A_j W_ij`` of a field at the particles, or at
+    arbitrary points ``at`` (shape (m, dim)).
 
     ``field`` has shape (n,) or (n, c); ``rho`` is computed with the same ``h`` when not given.
+    ``pos`` may be a loaded snapshot (:func:`sphkit.load`) or a :class:`sphkit.Simulation`:
+    then ``interpolate(snap, "u", at=points)`` takes positions, masses, ``h``, densities,
+    kernel and box from it, and ``field`` may name one of its fields.
+
+    At the particles the sum gathers with ``W(r, h_i)``; at other points (which have no h of
+    their own) it scatters with each particle's ``W(r, h_j)``, divided by
+    ``sum_j m_j / rho_j W(r, h_j)`` when ``normalise``
+    (see :func:`sphkit.render.interpolate_at`).
     """
+    from .render import _fields_of, interpolate_at, particles_of
+
+    data = _fields_of(pos) is not None
+    if data and field is None:
+        field, mass = mass, None
+    if at is not None:
+        return interpolate_at(
+            pos,
+            field,
+            at,
+            mass,
+            h,
+            rho=rho,
+            normalise=normalise,
+            boxsize=boxsize,
+            kernel=kernel,
+            workers=workers,
+        )
+    if normalise:
+        raise ValueError("normalise: applies to interpolation at points (at=...)")
+    if data:
+        p = particles_of(pos, mass, h, kernel=kernel, boxsize=boxsize)
+        if isinstance(field, str):
+            if field not in p.fields:
+                raise ValueError(f"field: unknown {field!r}; have {', '.join(sorted(p.fields))}")
+            field = p.fields[field]
+        rho = p.fields.get("rho") if rho is None else rho
+        return _estimate(
+            p.pos - p.origin,
+            p.mass,
+            field,
+            p.h,
+            rho,
+            p.kernel,
+            k,
+            p.boxsize,
+            "interpolate",
+            workers,
+        )
+    kernel = "cubic_spline" if kernel is None else kernel
     return _estimate(pos, mass, field, h, rho, kernel, k, boxsize, "interpolate", workers)
 
 

@@ -22,6 +22,7 @@ pub mod integrate;
 pub mod kernel;
 pub mod parallel;
 pub mod particles;
+pub mod render;
 pub mod smoothing;
 pub mod space;
 pub mod sph;

@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 mod errors;
 mod glass;
 mod kernels;
+mod render;
 mod sim;
 mod sph;
 mod tree;
@@ -34,6 +35,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sph::register(m)?;
     sim::register(m)?;
     glass::register(m)?;
+    render::register(m)?;
     Ok(())
 }
 

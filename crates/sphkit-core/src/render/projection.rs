@@ -1,0 +1,255 @@
+//! Column density: `Sigma(x, y) = sum_j w_j h_j^-2 Sigma_K(|(x, y) - (x_j, y_j)| / h_j)`, with
+//! `Sigma_K` the kernel's line-of-sight integral (3D data) or the 2D kernel (2D data, where the
+//! "projection" is the SPH surface density), from the tables of [`super::column`].
+//!
+//! Pixels receive the integral of the footprint over their area, divided by the area, wherever a
+//! particle's support spans fewer than [`EXACT_BELOW`] pixels: a particle's pixels then sum to its
+//! weight to round-off, however small h is. Up to [`GAUSS_BELOW`] pixels they get the mean of
+//! 2 x 2 Gauss-Legendre samples, beyond it the column at their centre (measured against the pixel
+//! mean in `pixel_averages_against_fine_sampling`). Sampled particles below [`RESCALE_BELOW`]
+//! pixels (and always for the top-hat and the truncated Gaussian, whose edges are discontinuous)
+//! are rescaled so that their pixels, those outside the image counted, sum to the weight; beyond
+//! it the samples themselves sum to the weight within 1e-6 (every smooth kernel,
+//! `midpoint_sums_of_large_particles`).
+
+use super::column::Footprint;
+use super::strips::{cells, deposit, push_copies, Splat};
+use super::{check_particles, image_axes, plane_period, Grid};
+use crate::error::Result;
+use crate::kernel::KernelKind;
+use crate::parallel::with_avx2;
+use crate::space::check_finite;
+use rayon::prelude::*;
+
+/// Support radius (in pixels) below which pixels get exact area integrals.
+pub const EXACT_BELOW: f64 = 4.0;
+/// Support radius (in pixels) below which pixels get a 2x2 Gauss-Legendre mean of the column
+/// (above [`EXACT_BELOW`]), and above which they get the column at their centre.
+pub const GAUSS_BELOW: f64 = 16.0;
+/// Support radius (in pixels) below which sampled particles are rescaled to their weight.
+pub const RESCALE_BELOW: f64 = 16.0;
+
+/// The projection of weights `w` (mass for the column density) along `axis` onto `grid`:
+/// weight per unit area, row-major `[iy * nx + ix]`. `boxsize` makes the image axes periodic.
+pub fn projection<const D: usize>(
+    kind: KernelKind,
+    pos: &[[f64; D]],
+    h: &[f64],
+    w: &[f64],
+    axis: usize,
+    grid: &Grid,
+    boxsize: Option<[f64; D]>,
+) -> Result<Vec<f64>> {
+    let axes = image_axes(D, axis)?;
+    check_finite(pos, "pos")?;
+    check_particles(pos.len(), h, w, "weights")?;
+    let period = plane_period(boxsize, axes)?;
+    let fp = Footprint::get(kind, D);
+    let pixel = grid.dx.max(grid.dy);
+    let mut splats = Vec::with_capacity(pos.len());
+    for (i, p) in pos.iter().enumerate() {
+        let reach = fp.support * h[i];
+        let s = Splat { x: p[axes.0], y: p[axes.1], h: h[i], reach, w: w[i], dz: 0.0 };
+        push_copies(&mut splats, s, grid, period);
+    }
+    // sampled particles: rescale to their weight (the midpoint sum over their whole footprint)
+    let edged = matches!(kind, KernelKind::TopHat | KernelKind::Gaussian);
+    let rescale = |r: f64| r >= EXACT_BELOW * pixel && (edged || r < RESCALE_BELOW * pixel);
+    splats.par_iter_mut().filter(|s| rescale(s.reach)).for_each(|s| {
+        s.w /= if s.reach < GAUSS_BELOW * pixel {
+            gauss_sum(&fp, s, grid)
+        } else {
+            midpoint_sum(&fp, s, grid)
+        };
+    });
+    let image = deposit(grid, &splats, |s, rows, first, strip, scratch| {
+        if s.reach < EXACT_BELOW * pixel {
+            exact(&fp, s, grid, rows, first, strip, scratch);
+        } else if s.reach < GAUSS_BELOW * pixel {
+            gauss(&fp, s, grid, rows, first, strip);
+        } else {
+            with_avx2(|| sampled(&fp, s, grid, rows, first, strip));
+        }
+    });
+    Ok(image)
+}
+
+/// Pixels `[a0, a1] x [b0, b1]` (in units of h about the particle) get
+/// `w / (dx dy) (F(a1, b1) - F(a0, b1) - F(a1, b0) + F(a0, b0))`.
+fn exact(
+    fp: &Footprint,
+    s: &Splat,
+    grid: &Grid,
+    (jl, jh): (usize, usize),
+    first: usize,
+    strip: &mut [f64],
+    scratch: &mut Vec<f64>,
+) {
+    let (il, ih) = cells(s.x, s.reach, grid.x0, grid.dx, grid.nx);
+    if il >= ih || jl >= jh {
+        return;
+    }
+    let inv_h = 1.0 / s.h;
+    let wa = s.w / (grid.dx * grid.dy);
+    let na = ih - il + 1;
+    scratch.clear();
+    scratch.extend((il..=ih).map(|i| (grid.x0 + i as f64 * grid.dx - s.x) * inv_h));
+    scratch.resize(3 * na, 0.0);
+    let (a, f) = scratch.split_at_mut(na);
+    let (mut below, mut above) = f.split_at_mut(na);
+    let edge = |j: usize| (grid.y0 + j as f64 * grid.dy - s.y) * inv_h;
+    let b0 = edge(jl);
+    below.iter_mut().zip(a.iter()).for_each(|(f, &a)| *f = fp.cumulative(a, b0));
+    for j in jl..jh {
+        let b1 = edge(j + 1);
+        above.iter_mut().zip(a.iter()).for_each(|(f, &a)| *f = fp.cumulative(a, b1));
+        let row = &mut strip[(j - first) * grid.nx + il..(j - first) * grid.nx + ih];
+        for (k, px) in row.iter_mut().enumerate() {
+            *px += wa * ((above[k + 1] - above[k]) - (below[k + 1] - below[k]));
+        }
+        std::mem::swap(&mut below, &mut above);
+    }
+}
+
+/// 2-point Gauss-Legendre nodes on a pixel, in units of the pixel size from its centre, and the
+/// weight of each of the 2 x 2 samples: +-1 / (2 sqrt 3), 1/4.
+const GAUSS_NODE: f64 = 0.288_675_134_594_812_9;
+
+/// Pixels get the mean of `w h^-2 Sigma_K(r / h)` over 2 x 2 Gauss-Legendre points.
+fn gauss(
+    fp: &Footprint,
+    s: &Splat,
+    grid: &Grid,
+    (jl, jh): (usize, usize),
+    first: usize,
+    strip: &mut [f64],
+) {
+    let (il, ih) = cells(s.x, s.reach, grid.x0, grid.dx, grid.nx);
+    let inv_h = 1.0 / s.h;
+    let wn = 0.25 * s.w * inv_h * inv_h;
+    for j in jl..jh {
+        let row = &mut strip[(j - first) * grid.nx..(j - first + 1) * grid.nx];
+        for b in [-GAUSS_NODE, GAUSS_NODE] {
+            let t = (grid.y0 + (j as f64 + 0.5 + b) * grid.dy - s.y) * inv_h;
+            let sy = t * t;
+            for i in il..ih {
+                let centre = grid.x0 + (i as f64 + 0.5) * grid.dx - s.x;
+                let u0 = (centre - GAUSS_NODE * grid.dx) * inv_h;
+                let u1 = (centre + GAUSS_NODE * grid.dx) * inv_h;
+                row[i] += wn * (fp.at_s2(sy + u0 * u0) + fp.at_s2(sy + u1 * u1));
+            }
+        }
+    }
+}
+
+/// What [`gauss`] would give the whole footprint, over the unbounded grid (1 up to sampling).
+pub(crate) fn gauss_sum(fp: &Footprint, s: &Splat, grid: &Grid) -> f64 {
+    let inv_h = 1.0 / s.h;
+    let (jl, jh) = centres(s.y, s.reach + grid.dy, grid.y0, grid.dy);
+    let (il, ih) = centres(s.x, s.reach + grid.dx, grid.x0, grid.dx);
+    let mut sum = 0.0;
+    for j in jl..jh {
+        for b in [-GAUSS_NODE, GAUSS_NODE] {
+            let t = (grid.y0 + (j as f64 + 0.5 + b) * grid.dy - s.y) * inv_h;
+            let sy = t * t;
+            for i in il..ih {
+                let centre = grid.x0 + (i as f64 + 0.5) * grid.dx - s.x;
+                let u0 = (centre - GAUSS_NODE * grid.dx) * inv_h;
+                let u1 = (centre + GAUSS_NODE * grid.dx) * inv_h;
+                sum += fp.at_s2(sy + u0 * u0) + fp.at_s2(sy + u1 * u1);
+            }
+        }
+    }
+    let total = 0.25 * sum * grid.dx * grid.dy * inv_h * inv_h;
+    if total > 0.0 {
+        total
+    } else {
+        1.0
+    }
+}
+
+/// Pixels get `w h^-2 Sigma_K(r / h)` at their centres.
+#[inline(always)]
+fn sampled(
+    fp: &Footprint,
+    s: &Splat,
+    grid: &Grid,
+    (jl, jh): (usize, usize),
+    first: usize,
+    strip: &mut [f64],
+) {
+    let inv_h = 1.0 / s.h;
+    let wn = s.w * inv_h * inv_h;
+    let s2max = fp.support * fp.support;
+    for j in jl..jh {
+        let t = (grid.y0 + (j as f64 + 0.5) * grid.dy - s.y) * inv_h;
+        let sy = t * t;
+        if sy >= s2max {
+            continue;
+        }
+        let half = (s2max - sy).sqrt() * s.h;
+        let (lo, hi) = centres(s.x, half, grid.x0, grid.dx);
+        let (lo, hi) = (lo.max(0) as usize, hi.min(grid.nx as i64).max(0) as usize);
+        if lo >= hi {
+            continue;
+        }
+        let row = &mut strip[(j - first) * grid.nx + lo..(j - first) * grid.nx + hi];
+        let u0 = (grid.x0 + (lo as f64 + 0.5) * grid.dx - s.x) * inv_h;
+        let du = grid.dx * inv_h;
+        // blocks of LANES pixels: the arithmetic vectorises, the table reads stay scalar
+        let done = row.len() / LANES * LANES;
+        let mut blocks = row.chunks_exact_mut(LANES);
+        for (b, px) in (&mut blocks).enumerate() {
+            let mut v = [0.0f64; LANES];
+            for (l, v) in v.iter_mut().enumerate() {
+                let u = u0 + (b * LANES + l) as f64 * du;
+                *v = fp.at_s2(sy + u * u);
+            }
+            for l in 0..LANES {
+                px[l] += wn * v[l];
+            }
+        }
+        for (k, px) in blocks.into_remainder().iter_mut().enumerate() {
+            let u = u0 + (done + k) as f64 * du;
+            *px += wn * fp.at_s2(sy + u * u);
+        }
+    }
+}
+
+/// Pixels per block of the sampled rows.
+const LANES: usize = 4;
+
+/// Indices `[lo, hi)` (unbounded) of the pixel centres `c0 + (k + 0.5) d` inside `[c - r, c + r]`.
+#[inline(always)]
+fn centres(c: f64, r: f64, c0: f64, d: f64) -> (i64, i64) {
+    let lo = ((c - r - c0) / d - 0.5).ceil() as i64;
+    let hi = ((c + r - c0) / d - 0.5).floor() as i64 + 1;
+    (lo, hi)
+}
+
+/// `sum over all pixel centres (inside the image or not) of h^-2 Sigma_K(r / h) dx dy`: the
+/// fraction of a sampled particle's weight its pixels would receive (1 up to sampling error).
+pub(crate) fn midpoint_sum(fp: &Footprint, s: &Splat, grid: &Grid) -> f64 {
+    let inv_h = 1.0 / s.h;
+    let s2max = fp.support * fp.support;
+    let (jl, jh) = centres(s.y, s.reach, grid.y0, grid.dy);
+    let mut sum = 0.0;
+    for j in jl..jh {
+        let t = (grid.y0 + (j as f64 + 0.5) * grid.dy - s.y) * inv_h;
+        let sy = t * t;
+        if sy >= s2max {
+            continue;
+        }
+        let (lo, hi) = centres(s.x, (s2max - sy).sqrt() * s.h, grid.x0, grid.dx);
+        for i in lo..hi {
+            let u = (grid.x0 + (i as f64 + 0.5) * grid.dx - s.x) * inv_h;
+            sum += fp.at_s2(sy + u * u);
+        }
+    }
+    let total = sum * grid.dx * grid.dy * inv_h * inv_h;
+    if total > 0.0 {
+        total
+    } else {
+        1.0
+    }
+}
