@@ -10,9 +10,10 @@ sphkit's 32nd neighbour (support radius; mean 0.0194 at 1e6, i.e. a support of 2
   own Wendland-C2 kernel with ``H = 1.897 h_swift``: we pass ``h_swift = h / 1.897`` so the
   supports match) and its parallel variant (``backends_parallel["fast"]``); numba is warmed up on
   a small set first;
-- pynbody's ``render_image`` (``quantity="rho"`` projected, M4 cubic spline with support
-  ``2 * smooth``: we pass ``smooth = h / 2``) at its default (``approximate_fast``, all threads)
-  and exact (``approximate_fast=False``).
+- pynbody's ``render_image`` (``quantity="rho"``, ``out_units="Msol kpc^-2"`` so that it
+  projects rather than slices; M4 cubic spline with support ``2 * smooth``: we pass
+  ``smooth = h / 2``) at its defaults (``approximate_fast`` and ``threaded`` left to pynbody's
+  configuration) and exact (``approximate_fast=False``).
 
 Printed: one JSON line with the best-of-``--repeats`` wall times, CPU time of sphkit's runs, the
 speed-ups, the load average before and after, and agreement (pixels more than two supports from
@@ -63,11 +64,20 @@ def pynbody_runs(pos, m, h, res, repeats):
     snap["mass"] = m
     snap["smooth"] = h / 2.0
     snap["rho"] = np.ones(len(pos))  # not used by a projected density; avoids a density pass
+    # units make pynbody project: without projected out_units its image of rho is a z = 0 slice
+    for key, unit in (("pos", "kpc"), ("smooth", "kpc"), ("mass", "Msol"), ("rho", "Msol kpc^-3")):
+        snap[key].units = unit
 
     def image(fast):
-        return np.asarray(
-            render_image(snap, quantity="rho", width=1.0, resolution=res, approximate_fast=fast)
+        out = render_image(
+            snap,
+            quantity="rho",
+            width=1.0,
+            resolution=res,
+            approximate_fast=fast,
+            out_units="Msol kpc^-2",
         )
+        return np.asarray(out, dtype=np.float64)
 
     default = best_of(lambda: image(None), repeats)
     exact = best_of(lambda: image(False), repeats)

@@ -92,6 +92,11 @@ impl Footprint {
         v + (t - k as f64) * d
     }
 
+    /// The `(value, slope)` table and `1 / ds`, for vectorised lookups.
+    pub(crate) fn raw(&self) -> (&[[f64; 2]; N_S + 1], f64) {
+        (&self.table, self.inv_ds)
+    }
+
     /// `F(a, b)` by bilinear interpolation; arguments are clamped to `[-S, S]`.
     #[inline(always)]
     pub fn cumulative(&self, a: f64, b: f64) -> f64 {

@@ -12,12 +12,11 @@
 //! it the samples themselves sum to the weight within 1e-6 (every smooth kernel,
 //! `midpoint_sums_of_large_particles`).
 
-use super::column::Footprint;
+use super::column::{Footprint, N_S};
 use super::strips::{cells, deposit, push_copies, Splat};
 use super::{check_particles, image_axes, plane_period, Grid};
 use crate::error::Result;
 use crate::kernel::KernelKind;
-use crate::parallel::with_avx2;
 use crate::space::check_finite;
 use rayon::prelude::*;
 
@@ -68,7 +67,7 @@ pub fn projection<const D: usize>(
         } else if s.reach < GAUSS_BELOW * pixel {
             gauss(&fp, s, grid, rows, first, strip);
         } else {
-            with_avx2(|| sampled(&fp, s, grid, rows, first, strip));
+            sampled(&fp, s, grid, rows, first, strip);
         }
     });
     Ok(image)
@@ -195,29 +194,69 @@ fn sampled(
         }
         let row = &mut strip[(j - first) * grid.nx + lo..(j - first) * grid.nx + hi];
         let u0 = (grid.x0 + (lo as f64 + 0.5) * grid.dx - s.x) * inv_h;
-        let du = grid.dx * inv_h;
-        // blocks of LANES pixels: the arithmetic vectorises, the table reads stay scalar
-        let done = row.len() / LANES * LANES;
-        let mut blocks = row.chunks_exact_mut(LANES);
-        for (b, px) in (&mut blocks).enumerate() {
-            let mut v = [0.0f64; LANES];
-            for (l, v) in v.iter_mut().enumerate() {
-                let u = u0 + (b * LANES + l) as f64 * du;
-                *v = fp.at_s2(sy + u * u);
-            }
-            for l in 0..LANES {
-                px[l] += wn * v[l];
-            }
-        }
-        for (k, px) in blocks.into_remainder().iter_mut().enumerate() {
-            let u = u0 + (done + k) as f64 * du;
-            *px += wn * fp.at_s2(sy + u * u);
-        }
+        sample_row(fp, row, sy, u0, grid.dx * inv_h, wn);
     }
 }
 
-/// Pixels per block of the sampled rows.
-const LANES: usize = 4;
+/// `row[k] += wn Sigma(sy + u_k^2)`, `u_k = u0 + k du`: four pixels at a time with AVX2 where the
+/// CPU has it (the same operations in the same order, so the results are bit for bit the
+/// scalar loop's).
+#[inline(always)]
+fn sample_row(fp: &Footprint, row: &mut [f64], sy: f64, u0: f64, du: f64, wn: f64) {
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2
+        done = unsafe { sample_row_avx2(fp, row, sy, u0, du, wn) };
+    }
+    for (k, px) in row.iter_mut().enumerate().skip(done) {
+        let u = u0 + k as f64 * du;
+        *px += wn * fp.at_s2(sy + u * u);
+    }
+}
+
+/// The whole blocks of four pixels of [`sample_row`]; returns how many pixels it did.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sample_row_avx2(
+    fp: &Footprint,
+    row: &mut [f64],
+    sy: f64,
+    u0: f64,
+    du: f64,
+    wn: f64,
+) -> usize {
+    use std::arch::x86_64::*;
+    let (table, inv_ds) = fp.raw();
+    let base = table.as_ptr() as *const f64;
+    let (vsy, vinv, vu0, vdu, vwn) = (
+        _mm256_set1_pd(sy),
+        _mm256_set1_pd(inv_ds),
+        _mm256_set1_pd(u0),
+        _mm256_set1_pd(du),
+        _mm256_set1_pd(wn),
+    );
+    let vmax = _mm256_set1_pd(N_S as f64);
+    let blocks = row.len() / 4;
+    for b in 0..blocks {
+        let k0 = (4 * b) as f64;
+        let k = _mm256_set_pd(k0 + 3.0, k0 + 2.0, k0 + 1.0, k0);
+        let u = _mm256_add_pd(vu0, _mm256_mul_pd(k, vdu));
+        let s = _mm256_add_pd(vsy, _mm256_mul_pd(u, u));
+        // t = min(s / ds, N_S) >= 0, its integer part indexes the (value, slope) pairs
+        let t = _mm256_min_pd(_mm256_mul_pd(s, vinv), vmax);
+        let ki = _mm256_cvttpd_epi32(t);
+        let at = _mm_slli_epi32::<1>(ki);
+        // SAFETY: 0 <= ki <= N_S indexes the table of N_S + 1 pairs
+        let v = _mm256_i32gather_pd::<8>(base, at);
+        let d = _mm256_i32gather_pd::<8>(base.add(1), at);
+        let val = _mm256_add_pd(v, _mm256_mul_pd(_mm256_sub_pd(t, _mm256_cvtepi32_pd(ki)), d));
+        // SAFETY: 4 b + 3 < row.len()
+        let p = row.as_mut_ptr().add(4 * b);
+        _mm256_storeu_pd(p, _mm256_add_pd(_mm256_loadu_pd(p), _mm256_mul_pd(vwn, val)));
+    }
+    4 * blocks
+}
 
 /// Indices `[lo, hi)` (unbounded) of the pixel centres `c0 + (k + 0.5) d` inside `[c - r, c + r]`.
 #[inline(always)]
@@ -251,5 +290,28 @@ pub(crate) fn midpoint_sum(fp: &Footprint, s: &Splat, grid: &Grid) -> f64 {
         total
     } else {
         1.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vectorised_rows_equal_the_scalar_loop_bit_for_bit() {
+        let fp = Footprint::get(KernelKind::WendlandC4, 3);
+        for (sy, u0, du, len) in
+            [(0.1, -0.93, 0.061, 31), (0.0, -1.0, 0.0201, 100), (0.7, -0.5, 0.25, 5)]
+        {
+            let mut fast = vec![0.5f64; len];
+            sample_row(&fp, &mut fast, sy, u0, du, 1.7);
+            let slow: Vec<f64> = (0..len)
+                .map(|k| {
+                    let u = u0 + k as f64 * du;
+                    0.5 + 1.7 * fp.at_s2(sy + u * u)
+                })
+                .collect();
+            assert!(fast.iter().zip(&slow).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
     }
 }

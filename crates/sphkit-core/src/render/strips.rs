@@ -76,6 +76,13 @@ where
     let n_strips = grid.ny.div_ceil(STRIP);
     let rows: Vec<(usize, usize)> =
         splats.par_iter().map(|s| cells(s.y, s.reach, grid.y0, grid.dy, grid.ny)).collect();
+    // splats in order of their first row (ties keep the caller's order), so that each strip
+    // reads a contiguous run of them rather than jumping through memory
+    let mut order: Vec<(u32, u32)> =
+        rows.par_iter().enumerate().map(|(k, &(lo, _))| (lo as u32, k as u32)).collect();
+    order.par_sort_unstable();
+    let splats: Vec<Splat> = order.par_iter().map(|&(_, k)| splats[k as usize]).collect();
+    let rows: Vec<(usize, usize)> = order.par_iter().map(|&(_, k)| rows[k as usize]).collect();
     // compressed lists of splats per strip, in splat order
     let mut offsets = vec![0usize; n_strips + 1];
     for &(lo, hi) in &rows {
