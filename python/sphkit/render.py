@@ -144,9 +144,7 @@ def _weights(weights, p: Particles, name: str = "weights") -> np.ndarray:
     if weights is None:
         return p.mass
     if isinstance(weights, str):
-        weights = p.fields[weights] * p.mass if weights in p.fields else None
-        if weights is None:
-            raise ValueError(f"{name}: unknown field; have {', '.join(sorted(p.fields))}")
+        weights = named(p, weights, name) * p.mass
     w = np.ascontiguousarray(np.asarray(weights, dtype=np.float64))
     if w.shape != (len(p.pos),) or not np.isfinite(w).all():
         raise ValueError(f"{name}: must be finite with shape ({len(p.pos)},), got {w.shape}")
@@ -206,21 +204,27 @@ def projected_mean(data, values, mass=None, h=None, **kwargs) -> np.ndarray:
     p = particles_of(
         data, mass, h, kernel=kwargs.pop("kernel", None), boxsize=kwargs.pop("boxsize", None)
     )
-    if isinstance(values, str):
-        if values not in p.fields:
-            raise ValueError(
-                f"values: unknown field {values!r}; have {', '.join(sorted(p.fields))}"
-            )
-        values = p.fields[values]
-    v = np.asarray(values, dtype=float)
-    if v.shape != (len(p.pos),) or not np.isfinite(v).all():
-        raise ValueError(f"values: must be finite with shape ({len(p.pos)},), got {v.shape}")
+    v = _values(values, p)
     top = projection(
         p.pos, p.mass, p.h, kernel=p.kernel, boxsize=p.boxsize, weights=p.mass * v, **kwargs
     )
     bottom = projection(p.pos, p.mass, p.h, kernel=p.kernel, boxsize=p.boxsize, **kwargs)
+    return _ratio(top, bottom)
+
+
+def _ratio(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
+    """``top / bottom`` where ``bottom > 0``, NaN elsewhere."""
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(bottom > 0, top / np.where(bottom > 0, bottom, 1.0), np.nan)
+
+
+def named(p: Particles, values, name: str):
+    """``values``, or the data's field of that name when it is a string."""
+    if not isinstance(values, str):
+        return values
+    if values not in p.fields:
+        raise ValueError(f"{name}: unknown field {values!r}; have {', '.join(sorted(p.fields))}")
+    return p.fields[values]
 
 
 def slice(
@@ -277,19 +281,11 @@ def slice(
     top = plane(vol * a)
     if not normalise:
         return top
-    bottom = plane(vol)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(bottom > 0, top / np.where(bottom > 0, bottom, 1.0), np.nan)
+    return _ratio(top, plane(vol))
 
 
 def _values(values, p: Particles) -> np.ndarray:
-    if isinstance(values, str):
-        if values not in p.fields:
-            raise ValueError(
-                f"values: unknown field {values!r}; have {', '.join(sorted(p.fields))}"
-            )
-        values = p.fields[values]
-    v = np.ascontiguousarray(np.asarray(values, dtype=np.float64))
+    v = np.ascontiguousarray(np.asarray(named(p, values, "values"), dtype=np.float64))
     if v.shape != (len(p.pos),) or not np.isfinite(v).all():
         raise ValueError(f"values: must be finite with shape ({len(p.pos)},), got {v.shape}")
     return v
@@ -332,11 +328,7 @@ def interpolate_at(
         if normalise:
             raise ValueError("normalise: does not apply to the density")
     else:
-        if isinstance(field, str):
-            if field not in p.fields:
-                raise ValueError(f"field: unknown {field!r}; have {', '.join(sorted(p.fields))}")
-            field = p.fields[field]
-        f = np.asarray(field, dtype=float)
+        f = np.asarray(named(p, field, "field"), dtype=float)
         vector = f.ndim == 2
         f = f.reshape(len(pos), -1) if f.ndim in (1, 2) and len(f) == len(pos) else None
         if f is None or not np.isfinite(f).all():

@@ -229,7 +229,7 @@ def interpolate(
     ``sum_j m_j / rho_j W(r, h_j)`` when ``normalise``
     (see :func:`sphkit.render.interpolate_at`).
     """
-    from .render import _fields_of, interpolate_at, particles_of
+    from .render import _fields_of, interpolate_at, named, particles_of
 
     data = _fields_of(pos) is not None
     if data and field is None:
@@ -251,10 +251,7 @@ def interpolate(
         raise ValueError("normalise: applies to interpolation at points (at=...)")
     if data:
         p = particles_of(pos, mass, h, kernel=kernel, boxsize=boxsize)
-        if isinstance(field, str):
-            if field not in p.fields:
-                raise ValueError(f"field: unknown {field!r}; have {', '.join(sorted(p.fields))}")
-            field = p.fields[field]
+        field = named(p, field, "field")
         rho = p.fields.get("rho") if rho is None else rho
         return _estimate(
             p.pos - p.origin,

@@ -124,42 +124,39 @@ fn gauss(
     strip: &mut [f64],
 ) {
     let (il, ih) = cells(s.x, s.reach, grid.x0, grid.dx, grid.nx);
-    let inv_h = 1.0 / s.h;
-    let wn = 0.25 * s.w * inv_h * inv_h;
+    let wn = 0.25 * s.w / (s.h * s.h);
     for j in jl..jh {
         let row = &mut strip[(j - first) * grid.nx..(j - first + 1) * grid.nx];
-        for b in [-GAUSS_NODE, GAUSS_NODE] {
-            let t = (grid.y0 + (j as f64 + 0.5 + b) * grid.dy - s.y) * inv_h;
-            let sy = t * t;
-            for i in il..ih {
-                let centre = grid.x0 + (i as f64 + 0.5) * grid.dx - s.x;
-                let u0 = (centre - GAUSS_NODE * grid.dx) * inv_h;
-                let u1 = (centre + GAUSS_NODE * grid.dx) * inv_h;
-                row[i] += wn * (fp.at_s2(sy + u0 * u0) + fp.at_s2(sy + u1 * u1));
-            }
+        for i in il..ih {
+            row[i] += wn * gauss_pixel(fp, s, grid, i as i64, j as i64);
         }
     }
 }
 
+/// The sum of `Sigma_K(r / h)` over the 2 x 2 Gauss-Legendre points of pixel `(i, j)`.
+#[inline(always)]
+fn gauss_pixel(fp: &Footprint, s: &Splat, grid: &Grid, i: i64, j: i64) -> f64 {
+    let inv_h = 1.0 / s.h;
+    let centre = grid.x0 + (i as f64 + 0.5) * grid.dx - s.x;
+    let u0 = (centre - GAUSS_NODE * grid.dx) * inv_h;
+    let u1 = (centre + GAUSS_NODE * grid.dx) * inv_h;
+    let mut sum = 0.0;
+    for b in [-GAUSS_NODE, GAUSS_NODE] {
+        let t = (grid.y0 + (j as f64 + 0.5 + b) * grid.dy - s.y) * inv_h;
+        sum += fp.at_s2(t * t + u0 * u0) + fp.at_s2(t * t + u1 * u1);
+    }
+    sum
+}
+
 /// What [`gauss`] would give the whole footprint, over the unbounded grid (1 up to sampling).
 pub(crate) fn gauss_sum(fp: &Footprint, s: &Splat, grid: &Grid) -> f64 {
-    let inv_h = 1.0 / s.h;
     let (jl, jh) = centres(s.y, s.reach + grid.dy, grid.y0, grid.dy);
     let (il, ih) = centres(s.x, s.reach + grid.dx, grid.x0, grid.dx);
-    let mut sum = 0.0;
-    for j in jl..jh {
-        for b in [-GAUSS_NODE, GAUSS_NODE] {
-            let t = (grid.y0 + (j as f64 + 0.5 + b) * grid.dy - s.y) * inv_h;
-            let sy = t * t;
-            for i in il..ih {
-                let centre = grid.x0 + (i as f64 + 0.5) * grid.dx - s.x;
-                let u0 = (centre - GAUSS_NODE * grid.dx) * inv_h;
-                let u1 = (centre + GAUSS_NODE * grid.dx) * inv_h;
-                sum += fp.at_s2(sy + u0 * u0) + fp.at_s2(sy + u1 * u1);
-            }
-        }
-    }
-    let total = 0.25 * sum * grid.dx * grid.dy * inv_h * inv_h;
+    let sum: f64 = (jl..jh)
+        .flat_map(|j| (il..ih).map(move |i| (i, j)))
+        .map(|(i, j)| gauss_pixel(fp, s, grid, i, j))
+        .sum();
+    let total = 0.25 * sum * grid.dx * grid.dy / (s.h * s.h);
     if total > 0.0 {
         total
     } else {
