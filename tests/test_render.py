@@ -164,6 +164,20 @@ def test_snapshot_and_simulation_inputs(tmp_path):
     assert np.allclose(mean, 2.5, rtol=1e-12)
 
 
+def test_radial_profile_of_a_simulation():
+    sim = sphkit.problems.sedov(dim=2, n=32)
+    f = sim.fields()
+    centre = sim.origin + 0.5 * np.asarray(sim.boxsize)
+    r, mean, counts = sphkit.analysis.radial_profile(sim, "u", centre, bins=8)
+    d = f["pos"] - centre
+    d -= np.asarray(sim.boxsize) * np.round(d / np.asarray(sim.boxsize))
+    r_ref, mean_ref, counts_ref = sphkit.analysis.radial_profile(
+        d, f["u"], np.zeros(2), bins=8, weights=f["mass"]
+    )
+    assert np.allclose(r, r_ref) and np.array_equal(counts, counts_ref)
+    assert np.allclose(mean, mean_ref, rtol=1e-12, equal_nan=True)
+
+
 def test_interpolate_at_points_matches_brute_force():
     sim = sphkit.problems.sedov(dim=3, n=10)
     f = sim.fields()

@@ -184,6 +184,10 @@ def _bin_edges(bins, r: np.ndarray) -> np.ndarray:
 def radial_profile(pos, values, centre, bins, boxsize=None, weights=None):
     """Weighted mean of ``values`` in radial bins around ``centre``.
 
+    ``pos`` may be a snapshot (:func:`sphkit.load`) or a :class:`sphkit.Simulation`: then
+    ``values`` (and ``weights``) may name its fields, the weights default to the masses (a
+    mass-weighted profile) and the periodic box is the data's.
+
     Parameters
     ----------
     pos : array_like, shape (n, dim)
@@ -209,6 +213,17 @@ def radial_profile(pos, values, centre, bins, boxsize=None, weights=None):
     counts : numpy.ndarray of int
         Number of particles per bin.
     """
+    from .render import _fields_of, named, particles_of
+
+    if _fields_of(pos) is not None:  # a snapshot or a Simulation
+        data = particles_of(pos)
+        values = named(data, values, "values")
+        weights = data.mass if weights is None else named(data, weights, "weights")
+        boxsize = data.boxsize if boxsize is None else boxsize
+        pos = data.pos - data.origin if data.boxsize is not None else data.pos
+        centre = np.asarray(centre, dtype=float) - (
+            data.origin if data.boxsize is not None else 0.0
+        )
     p = _points(pos, "pos")
     n, dim = p.shape
     v = np.asarray(values, dtype=float)
