@@ -50,7 +50,10 @@ class Particles:
 
 
 def particles_of(data, mass=None, h=None, *, kernel=None, boxsize=None) -> Particles:
-    """Particles from arrays, a :class:`sphkit.io.Snapshot` or a :class:`sphkit.Simulation`."""
+    """Particles from arrays, a :class:`sphkit.io.Snapshot` or a :class:`sphkit.Simulation`
+    (or a :class:`Particles` already read, returned as it is)."""
+    if isinstance(data, Particles) and mass is h is kernel is boxsize is None:
+        return data
     fields = _fields_of(data)
     if fields is None:
         pos = as_points(data, "pos")
@@ -63,7 +66,7 @@ def particles_of(data, mass=None, h=None, *, kernel=None, boxsize=None) -> Parti
             pos,
             per_particle(mass, n, "mass", allow_zero=True),
             per_particle(h, n, "h"),
-            check_kernel_name(kernel) or kernel,
+            check_kernel_name(kernel),
             box,
             np.zeros(dim),
             {},
@@ -89,6 +92,8 @@ def particles_of(data, mass=None, h=None, *, kernel=None, boxsize=None) -> Parti
 
 
 def _fields_of(data) -> dict | None:
+    if isinstance(data, Particles):
+        return data.fields
     if isinstance(getattr(data, "fields", None), dict):  # a Snapshot
         return data.fields
     if callable(getattr(data, "fields", None)) and hasattr(data, "kernel"):  # a Simulation

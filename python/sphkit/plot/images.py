@@ -10,7 +10,15 @@ from pathlib import Path
 import numpy as np
 
 from ..io.atomic import save_png
-from ..render import AXES, AXIS_NAMES, particles_of, projected_mean, projection, slice
+from ..render import (
+    AXES,
+    AXIS_NAMES,
+    particles_of,
+    projected_mean,
+    projection,
+    region_of,
+    slice,
+)
 
 #: Fields an image can show: density, or any per-particle scalar of the snapshot, or the speed.
 DENSITY = "density"
@@ -48,34 +56,27 @@ def image_of(data, view: View) -> tuple[np.ndarray, tuple, str]:
     if p.dim == 1:
         raise ValueError("images need 2D or 3D data (this snapshot is 1D: plot a profile)")
     axis = view.axis if p.dim == 3 else 2
-    common = dict(region=view.region, resolution=view.resolution, axis=axis)
-    region = view.region if view.region is not None else _default_region(p, axis)
-    common["region"] = region
+    region = view.region if view.region is not None else region_of(p, axis)
+    common = dict(region=region, resolution=view.resolution, axis=axis)
     unit = _units(data)
     if view.field in (DENSITY, "rho"):
         if view.is_slice:
             if p.dim != 3:
                 raise ValueError("--slice needs 3D data")
-            img = slice(data, z=view.slice_at, **common)
+            img = slice(p, z=view.slice_at, **common)
             label = f"density [{unit('mass', 'length^-3')}]"
         else:
-            img = projection(data, **common)
+            img = projection(p, **common)
             what = "surface density" if p.dim == 2 else "column density"
             label = f"{what} [{unit('mass', 'length^-2')}]"
         return img, region, label
     values = _field_values(p, view.field)
     name = FIELD_LABELS.get(view.field, view.field)
     if view.is_slice:
-        img = slice(data, z=view.slice_at, values=values, normalise=True, **common)
+        img = slice(p, z=view.slice_at, values=values, normalise=True, **common)
         return img, region, f"{name} (slice)"
-    img = projected_mean(data, values, **common)
+    img = projected_mean(p, values, **common)
     return img, region, f"{name} (mass-weighted projection)"
-
-
-def _default_region(p, axis: int) -> tuple:
-    from ..render import region_of
-
-    return region_of(p, axis)
 
 
 def _field_values(p, field: str) -> np.ndarray:
@@ -148,8 +149,7 @@ def _draw(ax, img, region, norm, cmap):
 
 
 def _axis_labels(ax, data, view: View) -> None:
-    p = particles_of(data)
-    ix, iy = AXES[view.axis] if p.dim == 3 else (0, 1)
+    ix, iy = AXES[view.axis] if data.dim == 3 else (0, 1)
     ax.set_xlabel(AXIS_NAMES[ix])
     ax.set_ylabel(AXIS_NAMES[iy])
 
