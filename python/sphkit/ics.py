@@ -107,13 +107,16 @@ def settle(
     boxsize: float = 1.0,
     c2=None,
     iterations: int = SETTLE["iterations"],
+    formulation: str = "density_energy",
 ) -> np.ndarray:
     """Equal-mass positions in the periodic box ``[0, boxsize)^dim`` moved into the static
     equilibrium of the simulation's pressure forces with ``kernel`` and ``eta``, each particle
     with its own isothermal sound speed squared ``c2`` (``P_i = c2_i rho_i``; default all
     equal): for a set-up in pressure balance (a contact discontinuity, a smooth density profile),
-    give ``c2 = P / rho_target`` and set ``u = c2 / (gamma - 1)`` afterwards. Returns the new
-    positions in the order of ``pos`` (`sphkit_core::glass::settle`)."""
+    give ``c2 = P / rho_target`` and set ``u = c2 / (gamma - 1)`` afterwards. ``formulation``
+    is the simulation's (``"pressure_energy"``: the equilibrium of ``P_i = sum_j m_j c2_j
+    W_ij``). Returns the new positions in the order of ``pos``
+    (`sphkit_core::glass::settle`)."""
     eta = _check_settling(kernel, eta)
     pos = np.ascontiguousarray(pos, dtype=np.float64)
     if pos.ndim != 2 or not 1 <= pos.shape[1] <= 3:
@@ -134,6 +137,7 @@ def settle(
         SETTLE["step"],
         SETTLE["damping"],
         c2,
+        formulation,
     )
     return out * boxsize
 

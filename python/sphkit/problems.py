@@ -25,6 +25,12 @@ from .sim import Simulation
 KERNEL_2D = "quintic"
 ETA_2D = 3.0
 
+#: The formulation of the problems with contact discontinuities (square, Kelvin-Helmholtz):
+#: pressure-energy SPH (Hopkins 2013), whose pressure is smooth across a contact, so that no
+#: spurious surface tension holds the fluids apart (KH n = 128, M / M_linear at t = 0.6:
+#: 0.905 against density-energy's 0.826).
+FORMULATION_CONTACTS = "pressure_energy"
+
 #: The Gresho vortex's kernel and eta (113 neighbours in 2D): the vortex is steady, so all its
 #: error is the zeroth-order error of the SPH pressure gradient, which falls with the neighbour
 #: number (Read et al. 2010; Dehnen & Aly 2012). Measured at n = 64, t = 1: L1(v_phi) = 0.076
@@ -181,6 +187,7 @@ def square(n: int = 64, kernel: str = KERNEL_2D, settle: bool = True, **scheme):
     n = _check_n(n)
     scheme.setdefault("eta", ETA_2D)
     gamma = scheme.pop("gamma", 5.0 / 3.0)
+    form = scheme.setdefault("formulation", FORMULATION_CONTACTS)
     outer = ics.glass(n, 2, kernel=kernel, eta=scheme["eta"])
     inner = ics.glass(2 * n, 2, kernel=kernel, eta=scheme["eta"])
 
@@ -190,7 +197,7 @@ def square(n: int = 64, kernel: str = KERNEL_2D, settle: bool = True, **scheme):
     pos = np.concatenate([outer[~in_square(outer)], inner[in_square(inner)]])
     rho = np.where(in_square(pos), 4.0, 1.0)
     if settle:
-        pos = ics.settle(pos, kernel, scheme["eta"], c2=SQUARE_PRESSURE / rho)
+        pos = ics.settle(pos, kernel, scheme["eta"], c2=SQUARE_PRESSURE / rho, formulation=form)
     mass = np.full(len(pos), 1.0 / n**2)
     u = SQUARE_PRESSURE / ((gamma - 1.0) * rho)
     return Simulation(pos, None, mass, u, boxsize=1.0, kernel=kernel, gamma=gamma, **scheme)
@@ -231,6 +238,7 @@ def kelvin_helmholtz(n: int = 128, kernel: str = KERNEL_2D, settle: bool = True,
     n = _check_n(n)
     scheme.setdefault("eta", ETA_2D)
     gamma = scheme.pop("gamma", exact.KH_GAMMA)
+    form = scheme.setdefault("formulation", FORMULATION_CONTACTS)
     light = ics.glass(n, 2, kernel=kernel, eta=scheme["eta"])
     dense = ics.glass(int(round(np.sqrt(2.0) * n)), 2, kernel=kernel, eta=scheme["eta"])
 
@@ -241,7 +249,8 @@ def kelvin_helmholtz(n: int = 128, kernel: str = KERNEL_2D, settle: bool = True,
     pos[:, 1] = _kh_remap(pos[:, 1])
     rho = exact.kh_density(pos[:, 1])
     if settle:
-        pos = ics.settle(pos, kernel, scheme["eta"], c2=exact.KH_PRESSURE / rho)
+        c2 = exact.KH_PRESSURE / rho
+        pos = ics.settle(pos, kernel, scheme["eta"], c2=c2, formulation=form)
     y = pos[:, 1]
     vel = np.stack([exact.kh_velocity_x(y), exact.kh_velocity_y(pos[:, 0])], axis=1)
     u = exact.KH_PRESSURE / ((gamma - 1.0) * rho)

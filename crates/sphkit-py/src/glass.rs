@@ -5,6 +5,7 @@ use crate::tree::points_shape;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use sphkit_core::glass::{relax_with, settle_with, GlassOptions, Settling};
+use sphkit_core::hydro::Formulation;
 use sphkit_core::space::as_points;
 use sphkit_core::{with_dim, KernelKind};
 
@@ -60,7 +61,7 @@ fn relax_glass<'py>(
 
 /// Settled positions (in the order of `pos`) and the rms force residual `|a| h / c^2` per iteration.
 #[pyfunction]
-#[pyo3(signature = (pos, boxsize, kernel, eta, iterations, step, damping, c2=None))]
+#[pyo3(signature = (pos, boxsize, kernel, eta, iterations, step, damping, c2=None, formulation="density_energy"))]
 #[allow(clippy::too_many_arguments)]
 fn settle_glass<'py>(
     py: Python<'py>,
@@ -72,12 +73,14 @@ fn settle_glass<'py>(
     step: f64,
     damping: f64,
     c2: Option<PyReadonlyArray1<'py, f64>>,
+    formulation: &str,
 ) -> PyResult<Relaxed<'py>> {
+    let formulation = Formulation::from_name(formulation).map_err(crate::errors::to_py)?;
     let kind = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
     let (n, dim) = points_shape(&pos, "pos")?;
     let flat = pos.as_slice()?;
     let c2 = c2.as_ref().map(|c| c.as_slice()).transpose()?;
-    let settling = Settling { eta, iterations, step, damping };
+    let settling = Settling { eta, iterations, step, damping, formulation };
     let (out, history) = run(py, || {
         with_dim!(dim, D => {
             let b = box_of::<D>(&boxsize)?;

@@ -7,7 +7,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
-use sphkit_core::hydro::{HydroOptions, Switch};
+use sphkit_core::hydro::{Formulation, HydroOptions, Switch};
 use sphkit_core::integrate::{gather, InitialState, Simulation};
 use sphkit_core::space::as_points;
 use sphkit_core::{with_dim, KernelKind};
@@ -50,6 +50,10 @@ fn options(d: Option<&Bound<'_, PyDict>>) -> PyResult<HydroOptions> {
         let key: String = k.extract()?;
         match key.as_str() {
             "gamma" => o.gamma = v.extract()?,
+            "formulation" => {
+                let name: String = v.extract()?;
+                o.formulation = Formulation::from_name(&name).map_err(crate::errors::to_py)?
+            }
             "eta" => o.eta = v.extract()?,
             "h_tol" => o.h_tol = v.extract()?,
             "alpha_min" => o.alpha_min = v.extract()?,

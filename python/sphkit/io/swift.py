@@ -279,7 +279,11 @@ def _write_metadata(f, sim, params, units, box, periodic, gamma) -> None:
     hydro = f.create_group("HydroScheme")
     scheme = sim.scheme
     for key, value in {
-        "Scheme": "sphkit density-energy SPH with grad-h terms (Price 2012)",
+        "Scheme": (
+            "sphkit pressure-energy SPH with grad-h terms (Hopkins 2013)"
+            if scheme.get("formulation") == "pressure_energy"
+            else "sphkit density-energy SPH with grad-h terms (Price 2012)"
+        ),
         "Kernel function": sim.kernel,
         "Kernel gamma": gamma,
         "Smoothing length convention": "SmoothingLengths = support radius / Kernel gamma",

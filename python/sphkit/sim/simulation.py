@@ -1,4 +1,5 @@
-"""``sphkit.Simulation``: density-energy SPH with grad-h terms, artificial viscosity (Monaghan
+"""``sphkit.Simulation``: density-energy SPH (or pressure-energy SPH, Hopkins 2013, as an option)
+with grad-h terms, artificial viscosity (Monaghan
 1997 signal velocity form; Cullen & Dehnen 2010 switch by default, Morris & Monaghan 1997 or
 constant as options; Balsara limiter) and conductivity (Price 2008), integrated by a
 kick-drift-kick leapfrog with a global time step or individual (block) time steps."""
@@ -16,6 +17,7 @@ from ..kernels import check_kernel_name
 #: Scheme options and their defaults (declared once here; the Rust core has the same values).
 SCHEME_DEFAULTS = {
     "gamma": 5.0 / 3.0,  # adiabatic index of the ideal gas
+    "formulation": "density_energy",  # or "pressure_energy": P smoothed by the kernel (Hopkins 2013)
     "eta": 2.4,  # h = eta (m/rho)^(1/d), h the support radius (58 neighbours in 3D)
     "h_tol": 1e-6,  # relative tolerance of the h-rho iteration
     "alpha_min": 0.0,  # viscosity floor of the switch (0.1 with morris_monaghan, see below)
@@ -40,6 +42,7 @@ SCHEME_DEFAULTS = {
 #: Allowed values of the string options.
 SCHEME_CHOICES = {
     "timesteps": ("global", "individual"),
+    "formulation": ("density_energy", "pressure_energy"),
     "switch": ("cullen_dehnen", "morris_monaghan", "constant"),
 }
 

@@ -222,7 +222,13 @@ mod tests {
     }
 
     fn settling(iterations: usize, damping: f64) -> Settling {
-        Settling { eta: 2.4, iterations, step: 0.03, damping }
+        Settling {
+            eta: 2.4,
+            iterations,
+            step: 0.03,
+            damping,
+            formulation: crate::hydro::Formulation::DensityEnergy,
+        }
     }
 
     #[test]

@@ -5,7 +5,7 @@ use super::Glass;
 use crate::error::{Result, SphError};
 use crate::hydro::density::density_loop;
 use crate::hydro::force::{force_loop, ForceInput};
-use crate::hydro::HydroOptions;
+use crate::hydro::{Formulation, HydroOptions};
 use crate::kernel::{with_kernel, Kernel, KernelKind};
 use crate::smoothing::HRhoOptions;
 use crate::space::Periodic;
@@ -23,6 +23,9 @@ pub struct Settling {
     pub step: f64,
     /// Share of the last displacement kept, in [0, 1).
     pub damping: f64,
+    /// The simulation's formulation, whose equilibrium is sought (pressure-energy SPH smooths
+    /// `c2` into the pressure; the same as density-energy for a uniform glass).
+    pub formulation: Formulation,
 }
 
 /// Settle a glass into the static equilibrium of the simulation's own pressure forces: a
@@ -32,7 +35,8 @@ pub struct Settling {
 /// crossing of a few smoothing lengths in 2D). Each iteration: h, rho, Omega of every particle
 /// (the simulation's density loop, `eta`), the accelerations of a gas `P_i = c_i^2 rho_i` with
 /// each particle's own isothermal sound speed (`c2`, in the order of `pos`; all 1 if None: a
-/// uniform glass) from the simulation's force loop (no viscosity or conductivity), then the
+/// uniform glass; with pressure-energy SPH, `P_i = sum_j m_j c2_j W_ij`) from the simulation's
+/// force loop (no viscosity or conductivity), then the
 /// displacement `v <- damping v + step h^2 a / c^2`, `x <- x + v`. The positions come back in
 /// the order of `pos`; `history` holds the rms of `|a| h / c^2`.
 pub fn settle<K: Kernel, const D: usize>(
@@ -41,7 +45,7 @@ pub fn settle<K: Kernel, const D: usize>(
     c2: Option<&[f64]>,
     o: &Settling,
 ) -> Result<Glass<D>> {
-    let Settling { eta, iterations, step, damping } = *o;
+    let Settling { eta, iterations, step, damping, formulation } = *o;
     let n = pos.len();
     if n < 2 || !(eta > 0.0 && step > 0.0 && (0.0..1.0).contains(&damping)) {
         return Err(SphError::invalid(
@@ -66,7 +70,9 @@ pub fn settle<K: Kernel, const D: usize>(
     let still = vec![[0.0; D]; n];
     let (unit, no_alpha) = (vec![1.0; n], vec![0.0; n]);
     let hopts = HRhoOptions { eta, tol: 1e-6, max_iter: 100 };
-    let fopts = HydroOptions { alpha_u: 0.0, ..HydroOptions::default() };
+    // gamma = 2 makes u = c2 the isothermal gas P = c2 rho of both formulations
+    let fopts = HydroOptions { alpha_u: 0.0, gamma: 2.0, formulation, ..HydroOptions::default() };
+    let pressure_energy = formulation == Formulation::PressureEnergy;
     let mut pos = pos.to_vec();
     let mut h = vec![eta * spacing; n];
     let mut velocity = vec![[0.0; D]; n];
@@ -80,22 +86,29 @@ pub fn settle<K: Kernel, const D: usize>(
         c2 = perm.iter().map(|&p| c2[p as usize]).collect();
         index = perm.iter().map(|&p| index[p as usize]).collect();
         pos = tree.points().to_vec();
-        let dens = density_loop::<K, D>(&tree, &mass, &still, &h, &hopts, None);
+        let u_smoothed = pressure_energy.then_some(&c2[..]);
+        let dens = density_loop::<K, D>(&tree, &mass, &still, u_smoothed, &h, &hopts, None);
         h = dens.iter().map(|d| d.h).collect();
         let rho: Vec<f64> = dens.iter().map(|d| d.rho).collect();
         let omega: Vec<f64> = dens.iter().map(|d| d.omega).collect();
         let support: Vec<f64> = h.iter().map(|&h| K::SUPPORT * h).collect();
         let reach = tree.node_max(&support);
-        // P_i = c_i^2 rho_i
-        let pressure: Vec<f64> = rho.iter().zip(&c2).map(|(r, c)| r * c).collect();
+        let smoothed: Vec<_> = dens.iter().map(|d| d.smoothed).collect();
+        // P_i = c_i^2 rho_i, or sum_j m_j c2_j W_ij
+        let pressure: Vec<f64> = if pressure_energy {
+            smoothed.iter().map(|s| s.energy).collect()
+        } else {
+            rho.iter().zip(&c2).map(|(r, c)| r * c).collect()
+        };
         let input = ForceInput {
             mass: &mass,
             vel: &still,
-            u: &unit,
+            u: &c2,
             h: &h,
             rho: &rho,
             omega: &omega,
             pressure: &pressure,
+            smoothed: pressure_energy.then_some(&smoothed[..]),
             sound: &unit,
             alpha: &no_alpha,
         };

@@ -1,6 +1,8 @@
 //! The density loop of a hydro step: per particle the h-rho iteration (grad-h SPH, P12 Sec. 2.8)
-//! on neighbours gathered by one tree walk per leaf, then the velocity divergence and curl.
+//! on neighbours gathered by one tree walk per leaf, then the velocity divergence and curl (and,
+//! for pressure-energy SPH, the smoothed energy density).
 
+use super::pressure_energy::{smoothed_energy, Smoothed};
 use crate::kernel::Kernel;
 use crate::parallel::with_avx2;
 use crate::smoothing::{iterate_cached, solve_h, HRho, HRhoOptions, Scratch};
@@ -24,6 +26,8 @@ pub struct DensityOut {
     pub div_v: f64,
     /// Magnitude of the velocity curl.
     pub curl_v: f64,
+    /// Smoothed energy density and its grad-h correction (pressure-energy SPH; else zero).
+    pub smoothed: Smoothed,
     /// Neighbours inside the support (self included).
     pub neighbours: u32,
     /// Whether the h-rho iteration converged.
@@ -41,13 +45,15 @@ struct Buffers<const D: usize> {
 }
 
 /// Density, smoothing length, Omega, div v and |curl v| of every particle (tree order), the
-/// h-rho iteration starting from `h_prev`; `vel` is the velocity to differentiate. With
+/// h-rho iteration starting from `h_prev`; `vel` is the velocity to differentiate. With `u`,
+/// the smoothed energy density of pressure-energy SPH too. With
 /// `active`, only the particles marked true are computed (leaves without one are skipped); the
 /// others' entries are left at their default (and `converged`).
 pub fn density_loop<K: Kernel, const D: usize>(
     tree: &KdTree<D>,
     mass: &[f64],
     vel: &[[f64; D]],
+    u: Option<&[f64]>,
     h_prev: &[f64],
     opts: &HRhoOptions,
     active: Option<&[bool]>,
@@ -98,12 +104,16 @@ pub fn density_loop<K: Kernel, const D: usize>(
                     }
                 };
                 let (div_v, curl_v) = velocity_derivatives::<K, D, _>(metric, tree, i, &b.js, mass, vel, &hr);
+                let smoothed = u.map_or(Smoothed::default(), |u| {
+                    smoothed_energy::<K, D, _>(metric, tree, i, &b.js, mass, u, (hr.h, hr.rho, hr.omega))
+                });
                 *o = DensityOut {
                     h: hr.h,
                     rho: hr.rho,
                     omega: hr.omega,
                     div_v,
                     curl_v,
+                    smoothed,
                     neighbours: hr.neighbours,
                     converged: hr.converged,
                 };

@@ -1,9 +1,10 @@
-//! The force loop: momentum and energy equations of grad-h SPH with artificial viscosity and
-//! conductivity, over all pairs with `r < max(h_i, h_j)`, found by one tree walk per leaf.
+//! The force loop: momentum and energy equations of grad-h SPH (density-energy, or
+//! pressure-energy with [`ForceInput::smoothed`]) with artificial viscosity and conductivity, over all pairs with `r < max(h_i, h_j)`, found by one tree walk per leaf.
 //!
 //! Each pair's contributions to i and to j are computed from the same numbers in opposite
 //! order, so they are exactly opposite and linear momentum is conserved to round-off.
 
+use super::pressure_energy::{pair_term, Smoothed};
 use super::viscosity::{conduction_limit, conduction_speed, viscous_pi};
 use super::HydroOptions;
 use crate::kernel::Kernel;
@@ -27,8 +28,10 @@ pub struct ForceInput<'a, const D: usize> {
     pub rho: &'a [f64],
     /// Grad-h terms.
     pub omega: &'a [f64],
-    /// Pressures.
+    /// Pressures (pressure-energy SPH: the smoothed pressures).
     pub pressure: &'a [f64],
+    /// Pressure-energy SPH's smoothed energy densities; None for density-energy SPH.
+    pub smoothed: Option<&'a [Smoothed]>,
     /// Sound speeds.
     pub sound: &'a [f64],
     /// Viscosity parameters times the Balsara factor.
@@ -105,8 +108,16 @@ fn pair<K: Kernel, const D: usize>(
     }
     w *= rinv; // w_ij = v_ij . rhat
     let m_j = p.mass[j];
-    let pi_term = p.pressure[i] / (p.omega[i] * p.rho[i] * p.rho[i]);
-    let pj_term = p.pressure[j] / (p.omega[j] * p.rho[j] * p.rho[j]);
+    let (pi_term, pj_term) = match p.smoothed {
+        None => (
+            p.pressure[i] / (p.omega[i] * p.rho[i] * p.rho[i]),
+            p.pressure[j] / (p.omega[j] * p.rho[j] * p.rho[j]),
+        ),
+        // pressure-energy SPH: the same equations with these terms   (Hopkins 2013, eqs. 10-12)
+        Some(s) => {
+            (pair_term(o.gamma, p.u[i], p.u[j], s[i]), pair_term(o.gamma, p.u[j], p.u[i], s[j]))
+        }
+    };
     // dv_i/dt = -sum_j m_j [P_i/(Omega_i rho_i^2) F_i + P_j/(Omega_j rho_j^2) F_j] rhat   (P12 eq. 64)
     let mut scalar = pi_term * fi + pj_term * fj;
     // du_i/dt = P_i/(Omega_i rho_i^2) sum_j m_j w_ij F_i                                   (P12 eq. 65)

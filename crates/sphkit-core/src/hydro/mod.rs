@@ -1,4 +1,4 @@
-//! Density-energy SPH hydrodynamics with variable smoothing lengths (grad-h terms), artificial
+//! Density-energy (or, as an option, pressure-energy) SPH hydrodynamics with variable smoothing lengths (grad-h terms), artificial
 //! viscosity with a time-dependent switch and the Balsara limiter, and artificial conductivity.
 //!
 //! Sources: Springel & Hernquist (2002, MNRAS 333, 649); Price (2012, JCP 231, 759), "P12";
@@ -13,6 +13,7 @@
 
 pub mod density;
 pub mod force;
+pub mod pressure_energy;
 pub mod viscosity;
 
 #[cfg(test)]
@@ -58,11 +59,45 @@ impl Switch {
     }
 }
 
+/// Which quantity the kernel smooths into the pressure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Formulation {
+    /// `P_i = (gamma - 1) rho_i u_i` from the SPH density (Springel & Hernquist 2002; the
+    /// default).
+    DensityEnergy,
+    /// `P_i = (gamma - 1) sum_j m_j u_j W_ij`, smooth across contacts (Hopkins 2013).
+    PressureEnergy,
+}
+
+impl Formulation {
+    /// The formulation of a name: `density_energy` or `pressure_energy`.
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "density_energy" => Ok(Formulation::DensityEnergy),
+            "pressure_energy" => Ok(Formulation::PressureEnergy),
+            other => Err(SphError::invalid(
+                "formulation",
+                format!("must be \"density_energy\" or \"pressure_energy\", got {other:?}"),
+            )),
+        }
+    }
+
+    /// The name of the formulation.
+    pub fn name(self) -> &'static str {
+        match self {
+            Formulation::DensityEnergy => "density_energy",
+            Formulation::PressureEnergy => "pressure_energy",
+        }
+    }
+}
+
 /// Scheme options; each default is declared once, here, beside its documentation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HydroOptions {
     /// Adiabatic index of the ideal gas (default 5/3).
     pub gamma: f64,
+    /// Density-energy (default) or pressure-energy SPH.
+    pub formulation: Formulation,
     /// `h = eta (m / rho)^(1/d)` with h the support radius (default 2.4: 58 neighbours in 3D).
     pub eta: f64,
     /// Relative tolerance of the h-rho iteration (default 1e-6).
@@ -115,6 +150,7 @@ impl Default for HydroOptions {
     fn default() -> Self {
         HydroOptions {
             gamma: 5.0 / 3.0,
+            formulation: Formulation::DensityEnergy,
             eta: 2.4,
             h_tol: 1e-6,
             alpha_min: 0.0,

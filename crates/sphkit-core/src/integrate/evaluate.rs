@@ -8,7 +8,7 @@ use crate::hydro::density::density_loop;
 use crate::hydro::density::DensityOut;
 use crate::hydro::force::{force_loop, BinLimiter, ForceInput};
 use crate::hydro::viscosity::{balsara, cullen_dehnen_target, cullen_dehnen_update, switch_rate};
-use crate::hydro::Switch;
+use crate::hydro::{Formulation, Switch};
 use crate::kernel::{with_kernel, Kernel};
 use crate::smoothing::HRhoOptions;
 use crate::tree::{KdTree, DEFAULT_LEAFSIZE};
@@ -57,6 +57,7 @@ impl<const D: usize> Simulation<D> {
                 reorder(v, &perm);
             }
             reorder(&mut self.neighbours, &perm);
+            reorder(&mut self.smoothed, &perm);
             reorder(&mut self.blocks.vel_pred, &perm);
             reorder(&mut self.blocks.ti_begin, &perm);
             reorder(&mut self.blocks.ti_end, &perm);
@@ -101,7 +102,10 @@ impl<const D: usize> Simulation<D> {
     ) -> Result<()> {
         let t = Instant::now();
         let hopts = HRhoOptions { eta: self.opts.eta, tol: self.opts.h_tol, max_iter: 100 };
-        let dens = density_loop::<K, D>(&self.tree, &self.mass, vel, &self.h, &hopts, active);
+        let pressure_energy = self.opts.formulation == Formulation::PressureEnergy;
+        let u_smoothed = pressure_energy.then_some(u);
+        let dens =
+            density_loop::<K, D>(&self.tree, &self.mass, vel, u_smoothed, &self.h, &hopts, active);
         let count = dens.iter().filter(|d| !d.converged).count();
         if count > 0 {
             let indices: Vec<usize> = dens
@@ -124,6 +128,9 @@ impl<const D: usize> Simulation<D> {
         set_computed(&mut self.div_v, active, |i| dens[i].div_v);
         set_computed(&mut self.curl_v, active, |i| dens[i].curl_v);
         set_computed(&mut self.neighbours, active, |i| dens[i].neighbours);
+        if pressure_energy {
+            set_computed(&mut self.smoothed, active, |i| dens[i].smoothed);
+        }
         self.timing.density += t.elapsed().as_secs_f64();
         Ok(())
     }
@@ -140,9 +147,25 @@ impl<const D: usize> Simulation<D> {
     ) -> Result<Vec<u8>> {
         let t = Instant::now();
         let eos = self.eos;
-        let rho = &self.rho;
-        self.pressure.par_iter_mut().enumerate().for_each(|(i, p)| *p = eos.pressure(rho[i], u[i]));
-        self.sound.par_iter_mut().zip(u.par_iter()).for_each(|(c, &u)| *c = eos.sound_speed(u));
+        let (rho, smoothed) = (&self.rho, &self.smoothed);
+        let pressure_energy = self.opts.formulation == Formulation::PressureEnergy;
+        if pressure_energy {
+            // P_i = (gamma - 1) U_i, c_i = sqrt(gamma P_i / rho_i)   (Hopkins 2013, eq. 7; as SWIFT)
+            let g = eos.gamma;
+            self.pressure.par_iter_mut().enumerate().for_each(|(i, p)| {
+                *p = (g - 1.0) * smoothed[i].energy;
+            });
+            let pressure = &self.pressure;
+            self.sound.par_iter_mut().enumerate().for_each(|(i, c)| {
+                *c = (g * pressure[i].max(0.0) / rho[i]).sqrt();
+            });
+        } else {
+            self.pressure
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, p)| *p = eos.pressure(rho[i], u[i]));
+            self.sound.par_iter_mut().zip(u.par_iter()).for_each(|(c, &u)| *c = eos.sound_speed(u));
+        }
         let alpha_eff: Vec<f64> = (0..self.pos.len())
             .into_par_iter()
             .map(|i| {
@@ -166,6 +189,7 @@ impl<const D: usize> Simulation<D> {
             rho: &self.rho,
             omega: &self.omega,
             pressure: &self.pressure,
+            smoothed: pressure_energy.then_some(&self.smoothed[..]),
             sound: &self.sound,
             alpha: &alpha_eff,
         };
@@ -221,7 +245,12 @@ impl<const D: usize> Simulation<D> {
             let dt = since.of(i);
             // d(div v)/dt over the last step (none at the start)
             let rate = if dt > 0.0 { (d.div_v - old_div[i]) / dt } else { 0.0 };
-            let c = eos.sound_speed(u[i]);
+            let c = match opts.formulation {
+                Formulation::DensityEnergy => eos.sound_speed(u[i]),
+                Formulation::PressureEnergy => {
+                    (eos.gamma * (eos.gamma - 1.0) * d.smoothed.energy.max(0.0) / d.rho).sqrt()
+                }
+            };
             let target = cullen_dehnen_target(opts, d.div_v, d.curl_v, rate, c, d.h);
             *alpha = cullen_dehnen_update(opts, *alpha, target, c, d.h, dt);
         });

@@ -13,6 +13,7 @@
 
 use crate::eos::IdealGas;
 use crate::error::{Result, SphError};
+use crate::hydro::pressure_energy::Smoothed;
 use crate::hydro::{HydroOptions, Switch};
 use crate::kernel::KernelKind;
 use crate::particles::check_field;
@@ -74,6 +75,8 @@ pub struct Simulation<const D: usize> {
     pub omega: Vec<f64>,
     /// Pressures.
     pub pressure: Vec<f64>,
+    /// Smoothed energy densities (pressure-energy SPH; else zero).
+    pub smoothed: Vec<Smoothed>,
     /// Sound speeds.
     pub sound: Vec<f64>,
     /// Velocity divergences.
@@ -174,6 +177,7 @@ impl<const D: usize> Simulation<D> {
             rho: vec![0.0; n],
             omega: vec![1.0; n],
             pressure: vec![0.0; n],
+            smoothed: vec![Smoothed::default(); n],
             sound: vec![0.0; n],
             div_v: vec![0.0; n],
             curl_v: vec![0.0; n],

@@ -5,6 +5,7 @@
 use super::blocks::Blocks;
 use super::{Diagnostics, Simulation, Timing};
 use crate::error::{Result, SphError};
+use crate::hydro::pressure_energy::Smoothed;
 use crate::hydro::HydroOptions;
 use crate::kernel::KernelKind;
 use crate::space::{check_finite, Periodic};
@@ -43,10 +44,27 @@ pub struct State<const D: usize> {
 
 impl<const D: usize> State<D> {
     /// Names of the per-particle scalar arrays, in the order of [`State::scalars`].
-    pub const SCALAR_FIELDS: [&'static str; 13] = [
-        "mass", "u", "h", "alpha", "rho", "omega", "pressure", "sound", "div_v", "curl_v", "dudt",
-        "dalpha", "v_sig",
+    pub const SCALAR_FIELDS: [&'static str; 15] = [
+        "mass",
+        "u",
+        "h",
+        "alpha",
+        "rho",
+        "omega",
+        "pressure",
+        "sound",
+        "div_v",
+        "curl_v",
+        "dudt",
+        "dalpha",
+        "v_sig",
+        "smoothed_energy",
+        "smoothed_correction",
     ];
+
+    /// Fields of [`State::SCALAR_FIELDS`] that restart files written before them lack (they
+    /// are zero there: those files are density-energy runs, which do not use them).
+    pub const LATER_FIELDS: [&'static str; 2] = ["smoothed_energy", "smoothed_correction"];
 }
 
 impl<const D: usize> Simulation<D> {
@@ -57,7 +75,7 @@ impl<const D: usize> Simulation<D> {
             pos: self.pos.clone(),
             vel: self.vel.clone(),
             acc: self.acc.clone(),
-            scalars: self.scalar_fields().iter().map(|v| v.to_vec()).collect(),
+            scalars: self.scalar_fields(),
             neighbours: self.neighbours.clone(),
             time: self.time,
             dt: self.dt,
@@ -143,6 +161,14 @@ impl<const D: usize> Simulation<D> {
             dudt: next(),
             dalpha: next(),
             v_sig: next(),
+            smoothed: {
+                let (energy, correction) = (next(), next());
+                energy
+                    .into_iter()
+                    .zip(correction)
+                    .map(|(energy, correction)| Smoothed { energy, correction })
+                    .collect()
+            },
             neighbours: state.neighbours,
             acc: state.acc,
             time: state.time,
@@ -171,9 +197,9 @@ impl<const D: usize> Simulation<D> {
         Ok(())
     }
 
-    /// The per-particle scalar arrays in the order of [`State::SCALAR_FIELDS`].
-    fn scalar_fields(&self) -> [&[f64]; 13] {
-        [
+    /// Copies of the per-particle scalar arrays in the order of [`State::SCALAR_FIELDS`].
+    fn scalar_fields(&self) -> Vec<Vec<f64>> {
+        let plain: [&[f64]; 13] = [
             &self.mass,
             &self.u,
             &self.h,
@@ -187,7 +213,11 @@ impl<const D: usize> Simulation<D> {
             &self.dudt,
             &self.dalpha,
             &self.v_sig,
-        ]
+        ];
+        let mut fields: Vec<Vec<f64>> = plain.iter().map(|v| v.to_vec()).collect();
+        fields.push(self.smoothed.iter().map(|s| s.energy).collect());
+        fields.push(self.smoothed.iter().map(|s| s.correction).collect());
+        fields
     }
 }
 

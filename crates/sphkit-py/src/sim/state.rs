@@ -49,9 +49,13 @@ pub fn to_dict<'py, const D: usize>(py: Python<'py>, st: State<D>) -> PyResult<B
 
 /// The inverse of [`to_dict`]; a missing or malformed entry names itself.
 pub fn from_dict<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<State<D>> {
+    let n = vector::<f64>(d, "mass")?.len();
     let scalars = State::<D>::SCALAR_FIELDS
         .iter()
-        .map(|name| vector::<f64>(d, name))
+        .map(|name| match d.get_item(name)? {
+            None if State::<D>::LATER_FIELDS.contains(name) => Ok(vec![0.0; n]),
+            _ => vector::<f64>(d, name),
+        })
         .collect::<PyResult<Vec<_>>>()?;
     let log_time = vector::<f64>(d, "log_time")?;
     let (mass, kin, int) =
