@@ -279,11 +279,13 @@ def test_run_from_swift_layout_ic_file(tmp_path):
     assert (np.abs(last.fields["vel"]).max()) > 0  # the hot spot pushes outward
 
 
-def test_restart_with_individual_timesteps_is_bitwise_identical(tmp_path):
+@pytest.mark.parametrize("formulation", ["density_energy", "pressure_energy"])
+def test_restart_with_individual_timesteps_is_bitwise_identical(tmp_path, formulation):
     """Interrupted in the middle of a block-step segment (bins, step ends and predictions in the
-    restart file), the restarted run ends with the uninterrupted run's snapshots, byte for byte."""
+    restart file; the smoothed pressures of pressure-energy SPH), the restarted run ends with the
+    uninterrupted run's snapshots, byte for byte."""
     a, b = tmp_path / "a", tmp_path / "b"
-    over = ['scheme.timesteps="individual"']
+    over = ['scheme.timesteps="individual"', f'scheme.formulation="{formulation}"']
     for d in (a, b):
         d.mkdir()
         (d / "p.toml").write_text(SEDOV2D.replace("1e-9", "1e9"))

@@ -171,23 +171,30 @@ def _select(pos: np.ndarray, inside: np.ndarray, keep_inside: bool) -> np.ndarra
     return pos[inside] if keep_inside else pos[~inside]
 
 
-def square(n: int = 64, kernel: str = KERNEL_2D, settle: bool = True, **scheme):
+def square(n: int = 64, kernel: str = KERNEL_2D, settle: bool | None = None, **scheme):
     """The square test (Saitoh & Makino 2013, ApJ 768, 44): rho = 4 in the central square
     ``[1/4, 3/4)^2`` of the periodic box ``[0, 1)^2``, 1 outside, P = 2.5 everywhere, at rest,
     gamma = 5/3, equal masses (``n`` particles per unit length outside, ``2 n`` inside); the
     exact solution is the initial state.
 
-    Defaults: glasses of ``n^2`` (outside) and ``(2 n)^2`` (inside) particles, settled for the
-    quintic kernel at ``eta = 3.0`` (:data:`KERNEL_2D`, :data:`ETA_2D`), cut along the square.
-    With ``settle`` (the default) the two glasses are then settled together into the static
-    equilibrium of the simulation's forces with each particle's u fixed
-    (:func:`sphkit.ics.settle` with ``c2 = P / rho``): cut glasses are not in equilibrium along
-    the cut. u is ``P / ((gamma - 1) rho)`` with the exact density (4 or 1).
+    Defaults: pressure-energy SPH (:data:`FORMULATION_CONTACTS`) with :data:`SQUARE_SCHEME`
+    (a viscosity floor, half the conductivity, no velocity term in the conduction speed), on
+    glasses of ``n^2`` (outside) and ``(2 n)^2`` (inside) particles, settled for the quintic
+    kernel at ``eta = 3.0`` (:data:`KERNEL_2D`, :data:`ETA_2D`), cut along the square. With
+    ``settle`` (the default for density-energy SPH only) the two glasses are then settled
+    together into the static equilibrium of the simulation's forces with each particle's u
+    fixed (:func:`sphkit.ics.settle` with ``c2 = P / rho``): in density-energy SPH cut glasses
+    are not in equilibrium along the cut, while pressure-energy SPH's smoothed pressure is
+    uniform across it. u is ``P / ((gamma - 1) rho)`` with the exact density (4 or 1).
     """
     n = _check_n(n)
     scheme.setdefault("eta", ETA_2D)
     gamma = scheme.pop("gamma", 5.0 / 3.0)
     form = scheme.setdefault("formulation", FORMULATION_CONTACTS)
+    if form == "pressure_energy":
+        scheme = {**SQUARE_SCHEME, **scheme}
+    if settle is None:
+        settle = form == "density_energy"
     outer = ics.glass(n, 2, kernel=kernel, eta=scheme["eta"])
     inner = ics.glass(2 * n, 2, kernel=kernel, eta=scheme["eta"])
 
@@ -201,6 +208,14 @@ def square(n: int = 64, kernel: str = KERNEL_2D, settle: bool = True, **scheme):
     mass = np.full(len(pos), 1.0 / n**2)
     u = SQUARE_PRESSURE / ((gamma - 1.0) * rho)
     return Simulation(pos, None, mass, u, boxsize=1.0, kernel=kernel, gamma=gamma, **scheme)
+
+
+#: The square test's scheme options with pressure-energy SPH (n = 64, t = 4, measured with
+#: ``examples/standard/run.py square``): the particle noise of a gas at rest, left undamped by
+#: the switch (alpha_min = 0), random-walks the dense particles (rms drift 1.75 inner spacings
+#: with alpha_min = 0; 1.45 with 0.2); the conduction's velocity term, driven by that noise,
+#: and full conductivity spread the contact (IoU 0.922 with both, 0.934 with neither).
+SQUARE_SCHEME = {"alpha_min": 0.2, "alpha_u": 0.5, "conduction_velocity": False}
 
 
 #: The square test's pressure.
@@ -238,7 +253,7 @@ def kelvin_helmholtz(n: int = 128, kernel: str = KERNEL_2D, settle: bool = True,
     n = _check_n(n)
     scheme.setdefault("eta", ETA_2D)
     gamma = scheme.pop("gamma", exact.KH_GAMMA)
-    form = scheme.setdefault("formulation", FORMULATION_CONTACTS)
+    scheme.setdefault("formulation", FORMULATION_CONTACTS)
     light = ics.glass(n, 2, kernel=kernel, eta=scheme["eta"])
     dense = ics.glass(int(round(np.sqrt(2.0) * n)), 2, kernel=kernel, eta=scheme["eta"])
 
@@ -249,8 +264,9 @@ def kelvin_helmholtz(n: int = 128, kernel: str = KERNEL_2D, settle: bool = True,
     pos[:, 1] = _kh_remap(pos[:, 1])
     rho = exact.kh_density(pos[:, 1])
     if settle:
-        c2 = exact.KH_PRESSURE / rho
-        pos = ics.settle(pos, kernel, scheme["eta"], c2=c2, formulation=form)
+        # settled in density-energy SPH's equilibrium whatever the run's formulation: with
+        # pressure-energy SPH's own, M / M_linear at t = 0.6 is 0.78 instead of 0.905 (n = 128)
+        pos = ics.settle(pos, kernel, scheme["eta"], c2=exact.KH_PRESSURE / rho)
     y = pos[:, 1]
     vel = np.stack([exact.kh_velocity_x(y), exact.kh_velocity_y(pos[:, 0])], axis=1)
     u = exact.KH_PRESSURE / ((gamma - 1.0) * rho)

@@ -153,6 +153,9 @@ if case == "sod":
 elif case == "sedov":
     sim = sphkit.problems.sedov(dim=3, n=16)
     sim.run(0.1, progress=False, max_steps=15)
+elif case == "pressure_energy":  # its smoothed pressures, with individual time steps
+    sim = sphkit.problems.sedov(dim=2, n=24, timesteps="individual", formulation=case)
+    sim.run(0.01, progress=False)
 else:  # individual time steps, into the blast's first segment and out at its end
     sim = sphkit.problems.sedov(dim=3, n=12, timesteps="individual")
     sim.run(0.01, progress=False)
@@ -176,7 +179,7 @@ def _run_child(case: str, threads: int, path) -> tuple[dict, dict]:
         return meta, {k: data[k] for k in data.files}
 
 
-@pytest.mark.parametrize("case", ["sod", "sedov", "individual"])
+@pytest.mark.parametrize("case", ["sod", "sedov", "individual", "pressure_energy"])
 def test_results_identical_for_1_and_2_threads(case, tmp_path):
     meta1, arrays1 = _run_child(case, 1, tmp_path / "one.npz")
     meta2, arrays2 = _run_child(case, 2, tmp_path / "two.npz")
@@ -214,6 +217,7 @@ BAD_INPUT = {
     "top_hat": (lambda: _sim(kernel="top_hat"), r"kernel: top_hat .*gradient"),
     "unknown kernel": (lambda: _sim(kernel="spline"), r"unknown kernel 'spline'"),
     "unknown option": (lambda: _sim(viscosity=1.0), r"unknown scheme option.*'viscosity'"),
+    "unknown formulation": (lambda: _sim(formulation="entropy"), r"^formulation: .*'entropy'"),
     "bad option value": (lambda: _sim(gamma="hot"), r"^gamma:"),
     "gamma <= 1": (lambda: _sim(gamma=1.0), r"^gamma:"),
     "negative u": (lambda: _sim(u=-1.0), r"^u: .*u\[0\] = -1"),

@@ -112,3 +112,23 @@ def test_other_kernels_run(kernel):
         f"L1 rho {e['rho']:.5f}, v {e['v']:.5f}, P {e['P']:.5f}"
     )
     assert e["rho"] < L1_RHO_TOL_OTHER_KERNELS
+
+
+#: Pressure-energy SPH on the tube, n = 400 (measured 0.00649; density-energy 0.00567: its
+#: smoothed pressure spreads the shock and the contact a little more).
+L1_RHO_TOL_PRESSURE_ENERGY = 0.0075
+
+
+def test_pressure_energy_sod():
+    sim, mass0 = sod_run(400, formulation="pressure_energy")
+    de = l1_errors(sod_run(400)[0].fields(), T_END)
+    e = l1_errors(sim.fields(), sim.time)
+    total = sim.diagnostics()["total"]
+    energy = abs(total[-1] - total[0]) / total[0]
+    print(
+        f"\npressure-energy, n = 400: L1 rho {e['rho']:.5f} (density-energy {de['rho']:.5f}), "
+        f"v {e['v']:.5f}, P {e['P']:.5f}; energy {energy:.1e}"
+    )
+    assert np.array_equal(sim.fields()["mass"], mass0)
+    assert e["rho"] <= L1_RHO_TOL_PRESSURE_ENERGY
+    assert energy < 1e-5

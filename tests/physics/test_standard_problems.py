@@ -10,10 +10,12 @@ printed (``pytest -s``).
   (0.577), total energy to ``NOH_ENERGY_TOL`` = 2e-4 (4.9e-5), and the radius where the binned
   density falls through half-way between the exact post- and pre-shock values within 10 % of
   t / 3 (bins of r_s / 20).
-- Square test, n = 32, t = 1 (quintic, eta = 3.0, settled glasses): the region with rho > 2.5
-  overlaps the initial square with IoU >= ``SQUARE_IOU_MIN`` = 0.78 (measured 0.829; at t = 0
-  0.823 by the same measure), the dense particles drift <= 1.5 inner spacings rms (0.83); the
-  settled start is in force equilibrium (rms |a| 100 times below the unsettled one's).
+- Square test, n = 32, t = 1 (problem defaults: pressure-energy SPH, quintic, eta = 3.0, cut
+  glasses): the region with rho > 2.5 overlaps the initial square with IoU >=
+  ``SQUARE_IOU_MIN`` = 0.90 (measured 0.927; at t = 0 0.944 by the same measure), the dense
+  particles drift <= ``SQUARE_DRIFT_MAX`` = 1.0 inner spacings rms (0.74). With
+  density-energy SPH the settled start is in force equilibrium (rms |a| 100 times below the
+  unsettled one's).
 - Kelvin-Helmholtz, n = 32: the set-up (mass of the profile, the seed's mode amplitude
   M(0) = 0.01, the pressure balance) and a short run that stays finite and conserves momentum.
 """
@@ -27,7 +29,7 @@ import sphkit
 
 GRESHO_L1_TOL, GRESHO_KE_MIN = 0.08, 0.92
 NOH_PLATEAU_MIN, NOH_CORE_MIN, NOH_ENERGY_TOL, NOH_RADIUS_RTOL = 0.87, 0.5, 2e-4, 0.10
-SQUARE_IOU_MIN, SQUARE_DRIFT_MAX = 0.78, 1.5
+SQUARE_IOU_MIN, SQUARE_DRIFT_MAX = 0.90, 1.0
 
 
 def kinetic(f) -> float:
@@ -105,12 +107,15 @@ def test_square_set_up():
     # (2n)^2 / 4 dense particles (u = P / (4 (gamma - 1))) and 3 n^2 / 4 light ones
     assert np.sum(f0["u"] < 2.0) == pytest.approx(64**2 / 4, rel=0.02)
     assert f0["mass"].sum() == pytest.approx(1.75, rel=0.02)  # 4 * 1/4 + 1 * 3/4
-    # the settled start is in force equilibrium (rms |a| 0.0087 against 14 unsettled), though
-    # not in pressure balance: the SPH density of the particles along the contact is between
-    # 1 and 4, so their pressure is off by up to 37 % (density-energy SPH's contact error)
-    rms = np.sqrt(np.mean((f0["acc"] ** 2).sum(1)))
-    raw = sphkit.problems.square(32, settle=False).fields()["acc"]
-    assert rms < 1e-2 * np.sqrt(np.mean((raw**2).sum(1)))
+
+    # density-energy SPH's settled start is in force equilibrium (rms |a| 0.0087 against 14
+    # unsettled), though not in pressure balance: the SPH density of the particles along the
+    # contact is between 1 and 4, so their pressure is off by up to 37 % (its contact error)
+    def rms_acc(**kw):
+        acc = sphkit.problems.square(32, formulation="density_energy", **kw).fields()["acc"]
+        return np.sqrt(np.mean((acc**2).sum(1)))
+
+    assert rms_acc() < 1e-2 * rms_acc(settle=False)
 
 
 def test_kelvin_helmholtz_set_up_and_short_run():
