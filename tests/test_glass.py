@@ -89,6 +89,41 @@ def test_glass_bad_input(kwargs, error, match):
         ics.glass(**kwargs)
 
 
+#: Uneven glass, 32^2, target 1 + 0.5 sin(2 pi x): SPH density (h-rho, eta = 2.4) against the
+#: target (measured 1.7e-2 rms, most of it the kernel's smoothing of the sine), and the scatter
+#: about its mean in bins of x (measured 4.3e-3: the settled equilibrium's own scatter, 3e-3 for
+#: a uniform glass with the cubic spline, plus the bias's change across a bin)
+UNEVEN_RMS_TOL, UNEVEN_NOISE_TOL = 0.025, 6e-3
+
+
+def test_glass_follows_a_target_density():
+    def target(p):
+        return 1.0 + 0.5 * np.sin(2 * np.pi * p[:, 0])
+
+    pos = ics.glass(32, 2, density=target)
+    assert pos.shape == (32**2, 2) and np.all((pos >= 0.0) & (pos < 1.0))
+    mass = np.full(len(pos), 1.0 / len(pos))
+    h = sphkit.smoothing_length(pos, mass=mass, eta=2.4, boxsize=[1.0, 1.0])
+    rho = sphkit.density(pos, mass, h=h, boxsize=[1.0, 1.0])
+    rel = rho / target(pos) - 1.0  # the target's mean over the box is 1, as is the mass
+    bins = np.minimum((pos[:, 0] * 16).astype(int), 15)
+    noise = rel - (np.bincount(bins, rel) / np.bincount(bins))[bins]
+    start = sphkit.density(ics.glass(32, 2), mass, k=32, boxsize=[1.0, 1.0]) / target(pos) - 1
+    rms, noise_rms = np.sqrt(np.mean(rel**2)), np.sqrt(np.mean(noise**2))
+    print(
+        f"\nglass 32^2 towards 1 + 0.5 sin(2 pi x): rms {rms:.2e} (uniform start "
+        f"{np.sqrt(np.mean(start**2)):.2f}), max {np.abs(rel).max():.2e}, "
+        f"noise about bin means {noise_rms:.2e}"
+    )
+    assert rms <= UNEVEN_RMS_TOL and noise_rms <= UNEVEN_NOISE_TOL
+    with pytest.raises(ValueError, match="density: must return one value per position"):
+        ics.glass(8, 2, density=lambda p: np.ones(3))
+    with pytest.raises(ValueError, match="density: must return finite values > 0"):
+        ics.glass(8, 2, density=lambda p: -np.ones(len(p)))
+    with pytest.raises(TypeError, match="density must be a function"):
+        ics.glass(8, 2, density=2.0)
+
+
 def test_settled_glass_stays_at_rest():
     """A gas at rest on the uniform glass moves (a uniform density is not force-free); settled
     into the simulation's own force equilibrium it moves several times less (measured 64^2:

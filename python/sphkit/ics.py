@@ -27,6 +27,10 @@ ITERATIONS = {1: 200, 2: 300, 3: 150}
 #: Iterations, step and damping of the settling into force equilibrium (``kernel=`` given).
 SETTLE = {"iterations": 400, "step": 0.03, "damping": 0.95}
 
+#: Rounds of settling towards a target density (``density=`` given) and iterations per round
+#: (the target is evaluated afresh at the particles' positions before each round).
+UNEVEN = {"rounds": 10, "iterations": 40}
+
 
 def glass(
     n: int,
@@ -35,6 +39,7 @@ def glass(
     seed: int = 0,
     kernel: str | None = None,
     eta: float = 2.4,
+    density=None,
 ) -> np.ndarray:
     """``n**dim`` equal-mass particle positions in ``[0, boxsize)**dim`` arranged as a glass.
 
@@ -50,6 +55,18 @@ def glass(
     and eta = 2.4 moves at 2 % of the sound speed by t = 0.3 (64^2; the settled glass: 0.3 %).
     The equilibrium's density is not quite uniform: 3e-3 rms with the cubic spline at eta = 2.4
     (2D and 3D), 4e-4 with the quintic at eta = 3.0 in 2D.
+
+    With ``density`` (a function of positions, shape (m, dim), returning the target density at
+    each, any scale): the glass then moves towards that density profile, in
+    :data:`UNEVEN` rounds of settling with each particle's isothermal sound speed squared
+    ``c2 = 1 / density(x)`` (a gas at uniform pressure has the target density), the target
+    re-evaluated at the particles' positions before each round; with ``kernel`` the settling
+    uses it, else the cubic spline at ``eta``. For ``1 + 0.5 sin(2 pi x)`` on ``glass(32, 2)``
+    the SPH density (h-rho, eta = 2.4) follows the target to 1.7e-2 rms, most of which is the
+    kernel's own smoothing of the profile; about its means in bins of x it scatters by 4.3e-3
+    (a settled uniform glass: 3e-3; see ``tests/test_glass.py``). Contrasts of a few
+    are reached this way; for larger ones start from a stretched set-up and
+    :func:`settle`.
 
     Glasses larger than :data:`TILE` particles per side are tiled from the largest glass up to
     that size whose side divides ``n`` (so ``glass(64, 3)`` is 2 x 2 x 2 copies of
@@ -71,6 +88,8 @@ def glass(
         :func:`sphkit.kernel_names` but ``top_hat``).
     eta : float
         The ``eta`` of that equilibrium (``h = eta (m / rho)^(1/dim)``, h the support radius).
+    density : callable, optional
+        Target density profile ``density(pos) -> (m,)``, positive and finite.
 
     Returns
     -------
@@ -97,7 +116,27 @@ def glass(
             -1, dim
         )
         unit = ((unit[None, :, :] + offsets[:, None, :]) / copies).reshape(-1, dim)
+    if density is not None:
+        return _towards(unit * boxsize, density, kernel or "cubic_spline", eta, boxsize)
     return unit * boxsize
+
+
+def _towards(pos: np.ndarray, density, kernel: str, eta: float, boxsize: float) -> np.ndarray:
+    """``pos`` settled towards the target ``density`` (see :func:`glass`)."""
+    if not callable(density):
+        raise TypeError(f"density must be a function of positions, got {type(density).__name__}")
+    for _ in range(UNEVEN["rounds"]):
+        rho = np.asarray(density(pos.copy()), dtype=np.float64)
+        if rho.shape != (len(pos),):
+            raise ValueError(
+                f"density: must return one value per position, shape ({len(pos)},), got {rho.shape}"
+            )
+        if not np.all(np.isfinite(rho) & (rho > 0)):
+            raise ValueError("density: must return finite values > 0")
+        pos = settle(
+            pos, kernel, eta, boxsize, c2=rho.mean() / rho, iterations=UNEVEN["iterations"]
+        )
+    return pos
 
 
 def settle(

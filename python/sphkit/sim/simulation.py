@@ -17,7 +17,7 @@ from ..kernels import check_kernel_name
 #: Scheme options and their defaults (declared once here; the Rust core has the same values).
 SCHEME_DEFAULTS = {
     "gamma": 5.0 / 3.0,  # adiabatic index of the ideal gas
-    "formulation": "density_energy",  # or "pressure_energy": P smoothed by the kernel (H13)
+    "formulation": "density_energy",  # or "pressure_energy" (Hopkins 2013)
     "eta": 2.4,  # h = eta (m/rho)^(1/d), h the support radius (58 neighbours in 3D)
     "h_tol": 1e-6,  # relative tolerance of the h-rho iteration
     "alpha_min": 0.0,  # viscosity floor of the switch (0.1 with morris_monaghan, see below)
