@@ -5,7 +5,7 @@ implosion (2D) and the Saitoh & Makino (2013) square test.
 Usage (from the repository root, after ``./dev build``)::
 
     .venv/bin/python examples/standard/run.py gresho [--n 64] [--out out/standard]
-    .venv/bin/python examples/standard/run.py noh    [--n 64]
+    .venv/bin/python examples/standard/run.py noh    [--n 64] [--dim 1|2|3]
     .venv/bin/python examples/standard/run.py square [--n 64]
     .venv/bin/python examples/standard/run.py kh     [--n 128]
     .venv/bin/python examples/standard/run.py all    # the gallery: every problem at its default n
@@ -65,29 +65,31 @@ def gresho(n: int, out: Path, quiet: bool) -> None:
     print(f"wrote {save_png(fig, out / f'gresho_{n}.png')}")
 
 
-def noh(n: int, out: Path, quiet: bool) -> None:
-    sim = sphkit.problems.noh(2, n)
+def noh(n: int, out: Path, quiet: bool, dim: int = 2) -> None:
+    sim = sphkit.problems.noh(dim, n)
     wall = _timed_run(sim, 0.6, quiet)
     f = sim.fields()
     r = np.sqrt((f["pos"] ** 2).sum(1))
     rs = sphkit.exact.noh_shock_radius(0.6)
-    plateau = f["rho"][(r > 0.3 * rs) & (r < 0.8 * rs)].mean() / 16
-    core = f["rho"][r < 0.15 * rs].mean() / 16
+    post = 4.0**dim  # the exact post-shock density
+    plateau = f["rho"][(r > 0.3 * rs) & (r < 0.8 * rs)].mean() / post
+    core = f["rho"][r < 0.15 * rs].mean() / post
     total = sim.diagnostics()["total"]
     energy = np.max(np.abs(total - total[0])) / total[0]
     print(
-        f"Noh 2D n = {n}, t = 0.6: plateau {plateau:.3f} x 16, core {core:.3f} x 16, "
-        f"energy {energy:.1e}"
+        f"Noh {dim}D n = {n}, t = 0.6: plateau {plateau:.3f} x {post:g}, "
+        f"core {core:.3f} x {post:g}, energy {energy:.1e}"
     )
     print(f"{sim.steps} steps, {wall:.0f} s wall")
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(r, f["rho"], ",", color="0.4", label="particles")
     grid = np.linspace(1e-3, 0.6, 600)
-    ax.plot(grid, sphkit.exact.noh(grid, 0.6, 2).density, "r-", label="exact")
-    ax.set(xlabel="r", ylabel="density", xlim=(0, 0.6), title=f"Noh 2D, n = {n}, t = 0.6")
+    ax.plot(grid, sphkit.exact.noh(grid, 0.6, dim).density, "r-", label="exact")
+    ax.set(xlabel="r", ylabel="density", xlim=(0, 0.6), title=f"Noh {dim}D, n = {n}, t = 0.6")
     ax.legend()
-    print(f"wrote {save_png(fig, out / f'noh_{n}.png')}")
+    name = f"noh_{n}.png" if dim == 2 else f"noh{dim}d_{n}.png"
+    print(f"wrote {save_png(fig, out / name)}")
 
 
 def square(n: int, out: Path, quiet: bool) -> None:
@@ -154,10 +156,12 @@ def main() -> None:
     parser.add_argument("--n", type=int, help="resolution (default: 64, KH 128)")
     parser.add_argument("--out", default="out/standard", help="output folder")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser.add_argument("--dim", type=int, default=2, choices=(1, 2, 3), help="Noh: dimension")
     args = parser.parse_args()
     names = list(PROBLEMS) if args.problem == "all" else [args.problem]
     for name in names:
-        PROBLEMS[name](args.n or DEFAULT_N[name], Path(args.out), args.quiet)
+        extra = {"dim": args.dim} if name == "noh" else {}
+        PROBLEMS[name](args.n or DEFAULT_N[name], Path(args.out), args.quiet, **extra)
 
 
 if __name__ == "__main__":

@@ -285,7 +285,7 @@ def noh(dim: int = 2, n: int = 64, kernel: str = "wendland_c2", **scheme):
     density 4, 16, 64 in 1, 2, 3D.
 
     Defaults: a lattice in 1D, a uniform glass in 2D and 3D (the gas is cold, so no pressure
-    balance is needed), the cubic spline and the scheme's defaults.
+    balance is needed), Wendland C2 and the scheme's defaults.
     """
     if dim not in (1, 2, 3):
         raise ValueError(f"dim: the Noh problem is set up in 1, 2 or 3 dimensions, got {dim}")
