@@ -113,7 +113,7 @@ fn pair<K: Kernel, const D: usize>(
             p.pressure[i] / (p.omega[i] * p.rho[i] * p.rho[i]),
             p.pressure[j] / (p.omega[j] * p.rho[j] * p.rho[j]),
         ),
-        // pressure-energy SPH: the same equations with these terms   (Hopkins 2013, eqs. 10-12)
+        // pressure-energy SPH: the same equations with these terms   (Hopkins 2013, eqs. 16-18)
         Some(s) => {
             (pair_term(o.gamma, p.u[i], p.u[j], s[i]), pair_term(o.gamma, p.u[j], p.u[i], s[j]))
         }

@@ -3,10 +3,12 @@
 //! smooth across a contact discontinuity where the density jumps but the pressure does not, so
 //! that no spurious surface tension holds back mixing (Kelvin-Helmholtz, the square test).
 //!
-//! With H13's weights `x_j = (gamma - 1) m_j u_j` and the smoothing length tied to the mass
-//! density (`x~_j = m_j`, `y~_i = rho_i`, as everywhere in sphkit), the grad-h factor of
-//! H13 eq. 12 is `f_ij = 1 - A_i / u_j` with `A_i = h_i (dU_i/dh_i) / (d rho_i Omega_i)`, where
-//! `U_i = sum_j m_j u_j W_ij(h_i)` and Omega the density's own grad-h term; the force loop uses
+//! H13's pressure-energy equations (his eqs. 16-18, the ones SWIFT's PressureEnergy scheme
+//! follows) come from his general Lagrangian with weights `x_j = (gamma - 1) m_j u_j`. With
+//! the smoothing length tied to the mass density instead of the number density (`x~_j = m_j`,
+//! `y~_i = rho_i`, as everywhere in sphkit), his grad-h factor becomes `f_ij = 1 - A_i / u_j`
+//! with `A_i = h_i (dU_i/dh_i) / (d rho_i Omega_i)`, where `U_i = sum_j m_j u_j W_ij(h_i)` and
+//! Omega the density's own grad-h term; the force loop uses
 //! `(gamma - 1)^2 m_j u_i u_j f_ij / P_i = (gamma - 1) m_j u_i (u_j - A_i) / U_i`, which for a
 //! uniform u is exactly density-energy SPH's `m_j P_i / (Omega_i rho_i^2)`.
 
@@ -23,8 +25,8 @@ pub struct Smoothed {
     pub correction: f64,
 }
 
-// U_i = sum_j m_j u_j W_ij(h_i),  dU_i/dh_i = sum_j m_j u_j dW_ij/dh_i      (H13 eqs. 7, 12)
-// A_i = h_i (dU_i/dh_i) / (d rho_i Omega_i)                                  (H13 eq. 12)
+// U_i = sum_j m_j u_j W_ij(h_i),  dU_i/dh_i = sum_j m_j u_j dW_ij/dh_i      (H13)
+// A_i = h_i (dU_i/dh_i) / (d rho_i Omega_i)     (H13's f_ij with h tied to rho, see above)
 /// `U_i` and `A_i` of particle i over the candidate neighbours `js` (i itself among them) at
 /// support radius `h`, density `rho` and grad-h term `omega`.
 #[inline(always)]
@@ -54,7 +56,21 @@ pub fn smoothed_energy<K: Kernel, const D: usize, M: Metric<D>>(
     Smoothed { energy, correction: h * denergy_dh / (D as f64 * rho * omega) }
 }
 
-// (gamma - 1)^2 m_j u_i u_j f_ij / P_i = (gamma - 1) m_j u_i (u_j - A_i) / U_i   (H13 eqs. 10, 12)
+// P_i = (gamma - 1) U_i   (H13)
+/// The smoothed pressure.
+#[inline(always)]
+pub fn pressure(gamma: f64, s: Smoothed) -> f64 {
+    (gamma - 1.0) * s.energy
+}
+
+// c_i = sqrt(gamma P_i / rho_i)   (as in SWIFT's PressureEnergy scheme)
+/// The sound speed from the smoothed pressure and the density.
+#[inline(always)]
+pub fn sound_speed(gamma: f64, s: Smoothed, rho: f64) -> f64 {
+    (gamma * pressure(gamma, s).max(0.0) / rho).sqrt()
+}
+
+// (gamma - 1)^2 m_j u_i u_j f_ij / P_i = (gamma - 1) m_j u_i (u_j - A_i) / U_i   (H13 eqs. 16-18)
 /// The pressure term of particle i in its pair with j (per unit m_j and kernel gradient), in
 /// place of density-energy SPH's `P_i / (Omega_i rho_i^2)`; zero where `U_i` is (cold gas).
 #[inline(always)]

@@ -8,7 +8,7 @@ use crate::hydro::density::density_loop;
 use crate::hydro::density::DensityOut;
 use crate::hydro::force::{force_loop, BinLimiter, ForceInput};
 use crate::hydro::viscosity::{balsara, cullen_dehnen_target, cullen_dehnen_update, switch_rate};
-use crate::hydro::{Formulation, Switch};
+use crate::hydro::{pressure_energy, Formulation, Switch};
 use crate::kernel::{with_kernel, Kernel};
 use crate::smoothing::HRhoOptions;
 use crate::tree::{KdTree, DEFAULT_LEAFSIZE};
@@ -150,14 +150,12 @@ impl<const D: usize> Simulation<D> {
         let (rho, smoothed) = (&self.rho, &self.smoothed);
         let pressure_energy = self.opts.formulation == Formulation::PressureEnergy;
         if pressure_energy {
-            // P_i = (gamma - 1) U_i, c_i = sqrt(gamma P_i / rho_i)   (Hopkins 2013, eq. 7; as SWIFT)
             let g = eos.gamma;
             self.pressure.par_iter_mut().enumerate().for_each(|(i, p)| {
-                *p = (g - 1.0) * smoothed[i].energy;
+                *p = pressure_energy::pressure(g, smoothed[i]);
             });
-            let pressure = &self.pressure;
             self.sound.par_iter_mut().enumerate().for_each(|(i, c)| {
-                *c = (g * pressure[i].max(0.0) / rho[i]).sqrt();
+                *c = pressure_energy::sound_speed(g, smoothed[i], rho[i]);
             });
         } else {
             self.pressure
@@ -248,7 +246,7 @@ impl<const D: usize> Simulation<D> {
             let c = match opts.formulation {
                 Formulation::DensityEnergy => eos.sound_speed(u[i]),
                 Formulation::PressureEnergy => {
-                    (eos.gamma * (eos.gamma - 1.0) * d.smoothed.energy.max(0.0) / d.rho).sqrt()
+                    pressure_energy::sound_speed(eos.gamma, d.smoothed, d.rho)
                 }
             };
             let target = cullen_dehnen_target(opts, d.div_v, d.curl_v, rate, c, d.h);
