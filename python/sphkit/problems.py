@@ -28,7 +28,7 @@ ETA_2D = 3.0
 #: The formulation of the problems with contact discontinuities (square, Kelvin-Helmholtz):
 #: pressure-energy SPH (Hopkins 2013), whose pressure is smooth across a contact, so that no
 #: spurious surface tension holds the fluids apart (KH n = 128, M / M_linear at t = 0.6:
-#: 0.905 against density-energy's 0.826).
+#: 0.905 against density-energy's 0.826 with the same conductivity; 0.935 with KH_SCHEME).
 FORMULATION_CONTACTS = "pressure_energy"
 
 #: The Gresho vortex's kernel and eta (113 neighbours in 2D): the vortex is steady, so all its
@@ -218,6 +218,11 @@ def square(n: int = 64, kernel: str = KERNEL_2D, settle: bool | None = None, **s
 SQUARE_SCHEME = {"alpha_min": 0.2, "alpha_u": 0.5, "conduction_velocity": False}
 
 
+#: Kelvin-Helmholtz's scheme options with pressure-energy SPH: half the conductivity (n = 128,
+#: M / M_linear at t = 0.6 / 0.8 with alpha_u = 0.25, 0.5, 1, 2: 0.870 / 0.666, 0.935 / 0.787,
+#: 0.905 / 0.764, 0.801 / 0.639; 0 gave 0.843 / 0.669).
+KH_SCHEME = {"alpha_u": 0.5}
+
 #: The square test's pressure.
 SQUARE_PRESSURE = 2.5
 
@@ -241,8 +246,9 @@ def kelvin_helmholtz(n: int = 128, kernel: str = KERNEL_2D, settle: bool = True,
     exponentially over L = 0.025 (:func:`sphkit.exact.kh_density`), P = 2.5, gamma = 5/3, seed
     ``v_y = 0.01 sin(4 pi x)``; equal masses, ``n`` particles per unit length in the light gas.
 
-    Set-up: a glass of ``n^2`` particles for the light bands and one of ``round(sqrt(2) n)^2``
-    for the dense band (both settled for the quintic at ``eta = 3.0``: :data:`KERNEL_2D`,
+    Defaults: pressure-energy SPH (:data:`FORMULATION_CONTACTS`) with :data:`KH_SCHEME` (half
+    the conductivity). Set-up: a glass of ``n^2`` particles for the light bands and one of
+    ``round(sqrt(2) n)^2`` for the dense band (both settled for the quintic at ``eta = 3.0``: :data:`KERNEL_2D`,
     :data:`ETA_2D`), cut at y = 1/4 and 3/4, then moved along y so that their mass follows the
     smoothed profile (:func:`_kh_remap`), then (``settle``) settled together into the force
     equilibrium of the profile's pressure balance (:func:`sphkit.ics.settle`, ``c2 = P / rho``
@@ -253,7 +259,8 @@ def kelvin_helmholtz(n: int = 128, kernel: str = KERNEL_2D, settle: bool = True,
     n = _check_n(n)
     scheme.setdefault("eta", ETA_2D)
     gamma = scheme.pop("gamma", exact.KH_GAMMA)
-    scheme.setdefault("formulation", FORMULATION_CONTACTS)
+    if scheme.setdefault("formulation", FORMULATION_CONTACTS) == "pressure_energy":
+        scheme = {**KH_SCHEME, **scheme}
     light = ics.glass(n, 2, kernel=kernel, eta=scheme["eta"])
     dense = ics.glass(int(round(np.sqrt(2.0) * n)), 2, kernel=kernel, eta=scheme["eta"])
 
