@@ -49,7 +49,14 @@ def _lattice_1d(x0: float, x1: float, spacing: float) -> np.ndarray:
     return x0 + (np.arange(count) + 0.5) * spacing
 
 
-def sod(dim: int = 1, n: int = 800, width: int = 16, kernel: str = "cubic_spline", **scheme):
+def sod(
+    dim: int = 1,
+    n: int = 800,
+    width: int = 16,
+    kernel: str = "cubic_spline",
+    start: str = "lattice",
+    **scheme,
+):
     """The Sod shock tube in the periodic tube ``[-1, 1)``: left (x < 0) rho = 1, P = 1; right
     rho = 0.125, P = 0.1; gamma = 1.4; equal-mass particles, ``n`` per unit length on the
     dense side. The periodic tube has a second, mirrored discontinuity at x = +-1 whose waves
@@ -64,10 +71,16 @@ def sod(dim: int = 1, n: int = 800, width: int = 16, kernel: str = "cubic_spline
     default 58 neighbours the kernel then spans barely one lattice plane along x and the plateau
     behind the rarefaction comes out 20 % too dense (L1(rho) = 0.031 at n = 60). So the 3D tube
     defaults to ``eta = 3.0`` (113 neighbours): L1(rho) = 0.012 at n = 60. Pass ``eta`` to
-    override.
+    override. ``start = "glass"`` (3D) fills each side with copies of a periodic glass cube of
+    ``width`` (left) or ``width / 2`` (right) particles per side (``n`` a multiple of
+    ``width``) and keeps the library's ``eta = 2.4``: no lattice to stretch, so the default
+    neighbour number works, though the lattice at ``eta = 3.0`` is still closer to the exact
+    solution (n = 48, t = 0.2: L1(rho) 0.021 glass, 0.015 lattice; lattice at eta = 2.4: 0.030).
     """
     if dim not in (1, 3):
         raise ValueError(f"dim: the Sod problem is set up in 1 or 3 dimensions, got {dim}")
+    if start not in ("lattice", "glass") or (start == "glass" and dim != 3):
+        raise ValueError(f'start: must be "lattice", or "glass" in 3D, got {start!r}')
     # equal-mass particles: the right-hand lattice spacing is 8 (1D) or 2 (3D) times the left's
     step = 8 if dim == 1 else 2
     if int(n) < 8 or int(n) % step:
@@ -90,17 +103,33 @@ def sod(dim: int = 1, n: int = 800, width: int = 16, kernel: str = "cubic_spline
         yr = _lattice_1d(0.0, side, dx * ratio)
         left = np.stack(np.meshgrid(xl, yl, yl, indexing="ij"), -1).reshape(-1, 3)
         right = np.stack(np.meshgrid(xr, yr, yr, indexing="ij"), -1).reshape(-1, 3)
+        if start == "glass":
+            left, right = _glass_tube(n, width, side)
         pos = np.concatenate([left, right])
         mass = rho_l * dx**3
         boxsize, origin = [2.0, side, side], [-1.0, 0.0, 0.0]
     # resolution defaults of the two tubes (measured, n = 800 in 1D, n = 60 in 3D; see above)
-    scheme.setdefault("eta", 2.0 if dim == 1 else 3.0)
+    scheme.setdefault("eta", 2.0 if dim == 1 else 3.0 if start == "lattice" else 2.4)
     is_left = pos[:, 0] < 0
     gamma = scheme.pop("gamma", SOD_GAMMA)
     u = np.where(is_left, p_l / ((gamma - 1) * rho_l), p_r / ((gamma - 1) * rho_r))
     return Simulation(
         pos, None, mass, u, boxsize=boxsize, origin=origin, kernel=kernel, gamma=gamma, **scheme
     )
+
+
+def _glass_tube(n: int, width: int, side: float) -> tuple[np.ndarray, np.ndarray]:
+    """The two halves of the 3D Sod tube as copies of periodic glass cubes of side ``side``
+    along x: ``width^3`` particles per cube on the left ([-1, 0)), ``(width / 2)^3`` on the
+    right ([0, 1))."""
+    if n % width:
+        raise ValueError(f"n: must be a multiple of width ({width}) with a glass, got {n}")
+    offsets = np.arange(n // width)[:, None] * np.array([side, 0.0, 0.0])
+    halves = []
+    for per_side, x0 in ((width, -1.0), (width // 2, 0.0)):
+        cube = ics.glass(per_side, 3) * side
+        halves.append((cube[None] + offsets[:, None] + [x0, 0.0, 0.0]).reshape(-1, 3))
+    return halves[0], halves[1]
 
 
 def sedov(
@@ -248,13 +277,13 @@ def kelvin_helmholtz(n: int = 128, kernel: str = KERNEL_2D, settle: bool = True,
 
     Defaults: pressure-energy SPH (:data:`FORMULATION_CONTACTS`) with :data:`KH_SCHEME` (half
     the conductivity). Set-up: a glass of ``n^2`` particles for the light bands and one of
-    ``round(sqrt(2) n)^2`` for the dense band (both settled for the quintic at ``eta = 3.0``: :data:`KERNEL_2D`,
-    :data:`ETA_2D`), cut at y = 1/4 and 3/4, then moved along y so that their mass follows the
-    smoothed profile (:func:`_kh_remap`), then (``settle``) settled together into the force
-    equilibrium of the profile's pressure balance (:func:`sphkit.ics.settle`, ``c2 = P / rho``
-    at each particle's y); v and u from the profile at the particles' y. The
-    mode amplitude is :func:`sphkit.analysis.kh_mode_amplitude`; linear theory is
-    :func:`sphkit.exact.kh_linear_amplitude`.
+    ``round(sqrt(2) n)^2`` for the dense band (both settled for the quintic at ``eta = 3.0``:
+    :data:`KERNEL_2D`, :data:`ETA_2D`), cut at y = 1/4 and 3/4, then moved along y so that their
+    mass follows the smoothed profile (:func:`_kh_remap`), then (``settle``) settled together
+    into density-energy SPH's force equilibrium of the profile's pressure balance
+    (:func:`sphkit.ics.settle`, ``c2 = P / rho`` at each particle's y); v and u from the profile
+    at the particles' y. The mode amplitude is :func:`sphkit.analysis.kh_mode_amplitude`;
+    linear theory is :func:`sphkit.exact.kh_linear_amplitude`.
     """
     n = _check_n(n)
     scheme.setdefault("eta", ETA_2D)

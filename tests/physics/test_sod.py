@@ -132,3 +132,21 @@ def test_pressure_energy_sod():
     assert np.array_equal(sim.fields()["mass"], mass0)
     assert e["rho"] <= L1_RHO_TOL_PRESSURE_ENERGY
     assert energy < 1e-5
+
+
+#: The 3D tube on glass cubes at the library's eta = 2.4, n = 32, t = 0.2 (measured 0.0255; the
+#: lattice at its eta = 3.0: 0.0198; at n = 80: 0.0150 against 0.0106).
+L1_RHO_TOL_GLASS_3D = 0.032
+
+
+def test_sod_3d_from_glasses():
+    sim = sphkit.problems.sod(dim=3, n=32, start="glass")
+    assert sim.scheme["eta"] == 2.4 and len(sim.fields()["mass"]) == 32 * 16**2 + 16 * 8**2
+    sim.run(T_END, progress=False)
+    e = l1_errors(sim.fields(), sim.time)
+    print(f"\n3D Sod on glasses, n = 32, eta = 2.4: L1 rho {e['rho']:.4f}, v {e['v']:.4f}")
+    assert e["rho"] <= L1_RHO_TOL_GLASS_3D
+    with pytest.raises(ValueError, match="start"):
+        sphkit.problems.sod(dim=1, start="glass")
+    with pytest.raises(ValueError, match="multiple of width"):
+        sphkit.problems.sod(dim=3, n=40, start="glass")
