@@ -138,9 +138,11 @@ def sedov(
     energy: float = 1.0,
     p_background: float = 1e-6,
     kernel: str = "cubic_spline",
+    start: str = "lattice",
     **scheme,
 ):
-    """The Sedov-Taylor blast wave: uniform rho = 1 on an ``n^dim`` lattice in the periodic box
+    """The Sedov-Taylor blast wave: uniform rho = 1 on an ``n^dim`` lattice (``start =
+    "glass"``: the uniform glass :func:`sphkit.ics.glass`) in the periodic box
     ``[-0.5, 0.5)^dim``, ``energy`` deposited with cubic-spline weights (support radius 2.5
     lattice spacings) in the central particles, background pressure ``p_background``,
     gamma = 5/3 by default.
@@ -149,10 +151,14 @@ def sedov(
         raise ValueError(f"dim: the Sedov problem is set up in 2 or 3 dimensions, got {dim}")
     if int(n) < 4:
         raise ValueError(f"n: must be an integer >= 4, got {n}")
+    if start not in ("lattice", "glass"):
+        raise ValueError(f'start: must be "lattice" or "glass", got {start!r}')
     n = int(n)
     dx = 1.0 / n
     axis = _lattice_1d(-0.5, 0.5, dx)
     pos = np.stack(np.meshgrid(*([axis] * dim), indexing="ij"), -1).reshape(-1, dim)
+    if start == "glass":
+        pos = ics.glass(_check_n(n, 6), dim) - 0.5
     mass = dx**dim
     gamma = scheme.pop("gamma", 5.0 / 3.0)
     r = np.sqrt((pos**2).sum(1))

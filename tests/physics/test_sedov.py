@@ -12,6 +12,8 @@ the similarity solution.
 - 2D, 32^2 particles, t = 0.05: peak radius (refined) within 5% of the cylindrical shock radius
   (measured 0.2535, -1.8 %; bin centre 0.255. The peak is flat over two bins: without the
   velocity term of the conduction speed the bin centre was 0.245, -5.0 %, the refined 0.2499).
+  The same from a uniform glass (``start="glass"``): 0.2500, -3.1 % (at 64^2: -0.95 % against
+  the lattice's -1.94 %; 3D 32^3: -1.23 % against -1.38 %, measured outside the tests).
 
 Run with ``pytest -s tests/physics/test_sedov.py`` to see the printed numbers.
 """
@@ -51,8 +53,8 @@ def peak_radius(fields: dict, refine: bool = False) -> float:
 
 
 @functools.cache
-def sedov_run(dim: int, n: int, t_end: float):
-    sim = sphkit.problems.sedov(dim=dim, n=n)
+def sedov_run(dim: int, n: int, t_end: float, start: str = "lattice"):
+    sim = sphkit.problems.sedov(dim=dim, n=n, start=start)
     mass0 = sim.fields()["mass"]
     sim.run(t_end, progress=False)
     assert sim.time == t_end
@@ -74,18 +76,22 @@ def momentum_error(sim) -> float:
 
 
 @pytest.mark.parametrize(
-    ("dim", "n", "t_end"),
-    [pytest.param(3, 32, 0.1, id="3d-32^3-t0.1"), pytest.param(2, 32, 0.05, id="2d-32^2-t0.05")],
+    ("dim", "n", "t_end", "start"),
+    [
+        pytest.param(3, 32, 0.1, "lattice", id="3d-32^3-t0.1"),
+        pytest.param(2, 32, 0.05, "lattice", id="2d-32^2-t0.05"),
+        pytest.param(2, 32, 0.05, "glass", id="2d-32^2-t0.05-glass"),
+    ],
 )
-def test_peak_density_at_shock_radius(dim, n, t_end):
-    sim, _ = sedov_run(dim, n, t_end)
+def test_peak_density_at_shock_radius(dim, n, t_end, start):
+    sim, _ = sedov_run(dim, n, t_end, start)
     centre = peak_radius(sim.fields())
     peak = peak_radius(sim.fields(), refine=True)
     exact = sphkit.exact.sedov_shock_radius(t_end, E=1.0, rho0=1.0, gamma=5.0 / 3.0, dim=dim)
     rel = peak / exact - 1.0
     print(
-        f"\nSedov {dim}D {n}^{dim}, t = {t_end}: peak of binned density at r = {peak:.4f} "
-        f"(bin centre {centre:.4f}), "
+        f"\nSedov {dim}D {n}^{dim} ({start}), t = {t_end}: "
+        f"peak of binned density at r = {peak:.4f} (bin centre {centre:.4f}), "
         f"shock radius {exact:.4f} ({rel:+.2%}; tolerance {RADIUS_RTOL:.0%}); steps {sim.steps}, "
         f"energy error {energy_error(sim):.2e}, momentum error {momentum_error(sim):.1e}"
     )
