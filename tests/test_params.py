@@ -33,6 +33,7 @@ def test_defaults_filled_in_and_relative_paths(tmp_path):
     p = P.read_params(write(tmp_path, GOOD))
     assert p["initial_conditions"] == {
         "problem": "sedov", "dim": 2, "n": 8, "energy": 1.0, "p_background": 1e-6,
+        "start": "lattice",
     }  # fmt: skip
     assert p["run"] == {"t_end": 0.01, "output_dir": "out", "threads": 0}
     assert p["snapshots"]["basename"] == "snapshot" and p["snapshots"]["precision"] == "double"
@@ -83,7 +84,14 @@ BAD = [
     ("[snapshots]\nbasename = 'a/b'\n", r"basename: must be a plain file name"),
     ("[units]\nlength_cgs = 0\n", r"\[units\] length_cgs: must be > 0"),
     ("[restart]\nkeep = 0\n", r"\[restart\] keep: must be >= 1"),
+    ("[initial_conditions]\nstart = 'grid'\n", r"start: must be one of 'lattice', 'glass'"),
 ]
+
+
+def test_sod_glass_needs_3d(tmp_path):
+    text = '[initial_conditions]\nproblem = "sod"\nstart = "glass"\n[run]\nt_end = 0.1\n'
+    with pytest.raises(P.ParameterError, match=r"start: a glass needs dim = 3"):
+        P.read_params(write(tmp_path, text))
 
 
 @pytest.mark.parametrize("extra, message", BAD, ids=[m[:30] for _, m in BAD])

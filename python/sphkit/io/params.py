@@ -60,6 +60,8 @@ def _positive(doc: str, default: Any = None, kind: type = float) -> Param:
     return Param(kind, default, doc, minimum=0.0, exclusive_minimum=True)
 
 
+_STARTS = ("lattice", "glass")
+
 #: Arguments of the built-in problems (``sphkit.problems``) accepted in ``[initial_conditions]``.
 PROBLEM_ARGS = {
     "sedov": {
@@ -67,11 +69,15 @@ PROBLEM_ARGS = {
         "n": Param(int, 32, "particles per box side", minimum=4),
         "energy": _positive("blast energy", 1.0),
         "p_background": _positive("background pressure", 1e-6),
+        "start": Param(str, "lattice", "particles on a lattice or a glass", choices=_STARTS),
     },
     "sod": {
         "dim": Param(int, 1, "dimension (1 or 3)", choices=(1, 3)),
         "n": Param(int, 800, "particles per unit length on the dense side", minimum=8),
         "width": Param(int, 16, "3D slab width in dense spacings (even)", minimum=2),
+        "start": Param(
+            str, "lattice", "particles on a lattice or (3D) glass cubes", choices=_STARTS
+        ),
     },
 }
 
@@ -276,6 +282,13 @@ def _check_combinations(p: dict, where: str) -> None:
         )
     if "problem" in ics and ics["problem"] == "sod" and ics["dim"] == 3 and ics["width"] % 2:
         raise ParameterError(f"{where}: [initial_conditions] width: must be even in 3D")
+    if (
+        "problem" in ics
+        and ics["problem"] == "sod"
+        and ics["dim"] == 1
+        and ics["start"] != "lattice"
+    ):
+        raise ParameterError(f"{where}: [initial_conditions] start: a glass needs dim = 3")
 
 
 def snapshot_times(params: dict) -> list[float]:
