@@ -2,12 +2,11 @@
 mass conservation for any h, sarracen's exact mode), thread parity, snapshots and simulations
 as input, interpolation at points, bad input, and the ``sphkit plot`` / ``sphkit movie`` CLI."""
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_helper import cli
 from scipy.integrate import quad
 
 import sphkit
@@ -230,15 +229,6 @@ def test_bad_input_names_the_argument(kwargs, name):
 def test_slice_of_2d_data_is_refused():
     with pytest.raises(ValueError, match="3D"):
         render.slice([[0.5, 0.5]], [1.0], [0.1], z=0.0)
-
-
-def cli(*args, cwd):
-    return subprocess.run(
-        [sys.executable, "-m", "sphkit.cli", *map(str, args)],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-    )
 
 
 RUN = """

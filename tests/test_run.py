@@ -16,6 +16,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from cli_helper import cli
 
 import sphkit
 from sphkit.io.restart import RestartError, read_restart
@@ -50,15 +51,6 @@ interval = 0.0025
 interval_seconds = 1e-9
 keep = 3
 """
-
-
-def cli(*args, cwd):
-    return subprocess.run(
-        [sys.executable, "-m", "sphkit.cli", *map(str, args)],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-    )
 
 
 def copy_example(path: Path, dest: Path) -> Path:
