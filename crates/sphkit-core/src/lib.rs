@@ -14,6 +14,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod density;
+pub mod domain;
 pub mod eos;
 pub mod error;
 pub mod glass;

@@ -87,7 +87,7 @@ pub fn settle<K: Kernel, const D: usize>(
         index = perm.iter().map(|&p| index[p as usize]).collect();
         pos = tree.points().to_vec();
         let u_smoothed = pressure_energy.then_some(&c2[..]);
-        let dens = density_loop::<K, D>(&tree, &mass, &still, u_smoothed, &h, &hopts, None);
+        let dens = density_loop::<K, D>(&tree, &mass, &still, u_smoothed, &h, &hopts, None, None);
         h = dens.iter().map(|d| d.h).collect();
         let rho: Vec<f64> = dens.iter().map(|d| d.rho).collect();
         let omega: Vec<f64> = dens.iter().map(|d| d.omega).collect();
@@ -112,7 +112,7 @@ pub fn settle<K: Kernel, const D: usize>(
             sound: &unit,
             alpha: &no_alpha,
         };
-        let acc = force_loop::<K, D>(&tree, &input, &fopts, &reach, None, None);
+        let acc = force_loop::<K, D>(&tree, &input, &fopts, &reach, None, None, None);
         let residual = (0..n)
             .map(|i| acc[i].acc.iter().map(|a| a * a).sum::<f64>() * (h[i] / c2[i]).powi(2))
             .sum::<f64>();

@@ -32,6 +32,8 @@ pub struct DensityOut {
     pub neighbours: u32,
     /// Whether the h-rho iteration converged.
     pub converged: bool,
+    /// The largest radius searched for neighbours (a domain's halo must be complete within it).
+    pub searched: f64,
 }
 
 /// Per-thread buffers.
@@ -42,13 +44,18 @@ struct Buffers<const D: usize> {
     cache: Vec<(f64, f64)>,
     js: Vec<u32>,
     scratch: Scratch,
+    ordered: Vec<(u32, f64, u32)>,
 }
 
 /// Density, smoothing length, Omega, div v and |curl v| of every particle (tree order), the
 /// h-rho iteration starting from `h_prev`; `vel` is the velocity to differentiate. With `u`,
 /// the smoothed energy density of pressure-energy SPH too. With
 /// `active`, only the particles marked true are computed (leaves without one are skipped); the
-/// others' entries are left at their default (and `converged`).
+/// others' entries are left at their default (and `converged`). With `order` (a unique key per
+/// particle, e.g. its global id), every sum runs over the neighbours in the order of their keys,
+/// so that the results do not depend on the tree (nor on which other particles it holds: a
+/// domain of a decomposed run gets the same bits as the whole set).
+#[allow(clippy::too_many_arguments)]
 pub fn density_loop<K: Kernel, const D: usize>(
     tree: &KdTree<D>,
     mass: &[f64],
@@ -57,6 +64,7 @@ pub fn density_loop<K: Kernel, const D: usize>(
     h_prev: &[f64],
     opts: &HRhoOptions,
     active: Option<&[bool]>,
+    order: Option<&[u32]>,
 ) -> Vec<DensityOut> {
     let skipped = DensityOut { converged: true, ..DensityOut::default() };
     let mut out = vec![skipped; tree.len()];
@@ -88,12 +96,26 @@ pub fn density_loop<K: Kernel, const D: usize>(
                 let radius = CACHE_GROWTH * K::SUPPORT * h_prev[i];
                 b.cache.clear();
                 b.js.clear();
-                for &(d2, j) in tree.near_scan(metric, x, radius * radius, &mut b.near) {
-                    b.cache.push((d2.sqrt(), mass[j as usize]));
-                    b.js.push(j);
+                let near = tree.near_scan(metric, x, radius * radius, &mut b.near);
+                let mut searched = radius;
+                if let Some(keys) = order {
+                    b.ordered.clear();
+                    b.ordered.extend(near.iter().map(|&(d2, j)| (keys[j as usize], d2.sqrt(), j)));
+                    sorted_into(&mut b.ordered, mass, &mut b.cache, &mut b.js);
+                } else {
+                    for &(d2, j) in near {
+                        b.cache.push((d2.sqrt(), mass[j as usize]));
+                        b.js.push(j);
+                    }
                 }
                 let hr = match iterate_cached::<K, D>(&b.cache, radius, mass[i], h_prev[i], opts) {
                     Ok(solution) => solution,
+                    Err(h_out) if order.is_some() => {
+                        let keys = order.unwrap_or_default();
+                        let (s, r) = solve_h_ordered::<K, D>(tree, i, mass, keys, h_out, opts, b);
+                        searched = r;
+                        s
+                    }
                     Err(h_out) => {
                         // h grew past the cache: a search of its own for this particle
                         let s = solve_h::<K, D>(tree, i, mass, h_out, opts, &mut b.scratch);
@@ -116,11 +138,58 @@ pub fn density_loop<K: Kernel, const D: usize>(
                     smoothed,
                     neighbours: hr.neighbours,
                     converged: hr.converged,
+                    searched,
                 };
             }
         }))
     });
     out
+}
+
+/// `ordered` sorted by key into the cache `(r_j, m_j)` and the neighbour list.
+fn sorted_into(
+    ordered: &mut [(u32, f64, u32)],
+    mass: &[f64],
+    cache: &mut Vec<(f64, f64)>,
+    js: &mut Vec<u32>,
+) {
+    ordered.sort_unstable_by_key(|e| e.0);
+    cache.clear();
+    js.clear();
+    for &(_, r, j) in ordered.iter() {
+        cache.push((r, mass[j as usize]));
+        js.push(j);
+    }
+}
+
+/// The h-rho iteration of particle i past its cache, with the neighbours in key order: searches
+/// of growing radius (1.25 supports of the last iterate) until h converges inside one; returns
+/// the solution (its neighbours left in `b.js`) and the last radius searched.
+fn solve_h_ordered<K: Kernel, const D: usize>(
+    tree: &KdTree<D>,
+    i: usize,
+    mass: &[f64],
+    keys: &[u32],
+    h_out: f64,
+    opts: &HRhoOptions,
+    b: &mut Buffers<D>,
+) -> (HRho, f64) {
+    let mut h = h_out;
+    let mut radius = 1.25 * K::SUPPORT * h;
+    for _ in 0..64 {
+        radius = 1.25 * K::SUPPORT * h;
+        b.ordered.clear();
+        let ordered = &mut b.ordered;
+        tree.for_each_pair(i, radius, &mut b.stack, |p| ordered.push((keys[p.j], p.r, p.j as u32)));
+        sorted_into(&mut b.ordered, mass, &mut b.cache, &mut b.js);
+        match iterate_cached::<K, D>(&b.cache, radius, mass[i], h, opts) {
+            Ok(solution) => return (solution, radius),
+            Err(next) => h = next,
+        }
+    }
+    let mut out = crate::smoothing::finish_h::<K, D>(&b.cache, h, false);
+    out.converged = false;
+    (out, radius)
 }
 
 // div v_i = -1/(Omega_i rho_i) sum_j m_j v_ij . grad_i W_ij(h_i)        (P12 eq. 36)

@@ -148,7 +148,9 @@ fn pair<K: Kernel, const D: usize>(
 /// `node_reach` is the tree's per-node largest support radius ([`KdTree::node_max`]). With
 /// `active`, only the particles marked true are computed (from all their neighbours, active or
 /// not); the others' entries stay zero. With `limiter`, the neighbour bins of the time-step
-/// limiter are gathered too.
+/// limiter are gathered too. With `order` (a unique key per particle), each particle sums its
+/// pairs in the order of its neighbours' keys, so the results do not depend on the tree (see
+/// [`super::density::density_loop`]).
 pub fn force_loop<K: Kernel, const D: usize>(
     tree: &KdTree<D>,
     input: &ForceInput<'_, D>,
@@ -156,6 +158,7 @@ pub fn force_loop<K: Kernel, const D: usize>(
     node_reach: &[f64],
     active: Option<&[bool]>,
     limiter: Option<&BinLimiter<'_>>,
+    order: Option<&[u32]>,
 ) -> Vec<ForceOut<D>> {
     let mut out = vec![ForceOut::default(); tree.len()];
     let slices = tree.leaf_slices(&mut out);
@@ -167,8 +170,8 @@ pub fn force_loop<K: Kernel, const D: usize>(
     };
     with_metric!(tree, metric => {
         slices.into_par_iter().enumerate().for_each_init(
-            NearScan::default,
-            |near, (li, outs)| with_avx2(#[inline(always)] || {
+            || (NearScan::default(), Vec::<(u32, u32, f64)>::new()),
+            |(near, pairs), (li, outs)| with_avx2(#[inline(always)] || {
                 let leaf = tree.first_leaf() + li;
                 let nd = tree.nodes()[leaf];
                 let range = nd.start as usize..nd.end as usize;
@@ -183,16 +186,36 @@ pub fn force_loop<K: Kernel, const D: usize>(
                     let x = &pts[i];
                     let hi = K::SUPPORT * h[i];
                     o.v_sig = input.sound[i];
-                    tree.near_pairs(metric, x, hi, node_reach, near, |j, r2| {
+                    let mut visit = |j: usize, r2: f64| {
+                        let dx = metric.separation(x, &pts[j]);
+                        pair::<K, D>(input, opts, i, j, &dx, r2.sqrt(), o);
+                        if let Some(l) = limiter {
+                            l.visit(i, j, &mut o.deepest);
+                        }
+                    };
+                    let inside = |j: usize, r2: f64| {
                         let hij = hi.max(K::SUPPORT * h[j]);
-                        if r2 < hij * hij && j != i && r2 > 0.0 {
-                            let dx = metric.separation(x, &pts[j]);
-                            pair::<K, D>(input, opts, i, j, &dx, r2.sqrt(), o);
-                            if let Some(l) = limiter {
-                                l.visit(i, j, &mut o.deepest);
+                        r2 < hij * hij && j != i && r2 > 0.0
+                    };
+                    match order {
+                        None => tree.near_pairs(metric, x, hi, node_reach, near, |j, r2| {
+                            if inside(j, r2) {
+                                visit(j, r2);
+                            }
+                        }),
+                        Some(keys) => {
+                            pairs.clear();
+                            tree.near_pairs(metric, x, hi, node_reach, near, |j, r2| {
+                                if inside(j, r2) {
+                                    pairs.push((keys[j], j as u32, r2));
+                                }
+                            });
+                            pairs.sort_unstable_by_key(|e| e.0);
+                            for &(_, j, r2) in pairs.iter() {
+                                visit(j as usize, r2);
                             }
                         }
-                    });
+                    }
                 }
             }),
         )

@@ -12,6 +12,7 @@
 //! gradient `grad_i W_ij(h) = F(r, h) rhat` with `F = dW/dr <= 0`.
 
 pub mod density;
+pub mod derived;
 pub mod force;
 pub mod pressure_energy;
 pub mod viscosity;

@@ -31,8 +31,9 @@ fn active_subsets_equal_the_full_loops() {
     let opts = HRhoOptions { eta: 2.0, tol: 1e-8, max_iter: 100 };
     let h0 = initial_guess(&tree, opts.eta, CubicSpline::SUPPORT).unwrap();
     let active: Vec<bool> = (0..n).map(|i| i % 7 == 0 || (500..520).contains(&i)).collect();
-    let full = density_loop::<CubicSpline, 3>(&tree, &mass, &vel, None, &h0, &opts, None);
-    let part = density_loop::<CubicSpline, 3>(&tree, &mass, &vel, None, &h0, &opts, Some(&active));
+    let full = density_loop::<CubicSpline, 3>(&tree, &mass, &vel, None, &h0, &opts, None, None);
+    let part =
+        density_loop::<CubicSpline, 3>(&tree, &mass, &vel, None, &h0, &opts, Some(&active), None);
     for i in 0..n {
         if active[i] {
             assert_eq!(part[i].rho, full[i].rho, "rho {i}");
@@ -63,8 +64,8 @@ fn active_subsets_equal_the_full_loops() {
     };
     let reach = tree.node_max(&h);
     let o = HydroOptions::default();
-    let full = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, None, None);
-    let part = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, Some(&active), None);
+    let full = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, None, None, None);
+    let part = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, Some(&active), None, None);
     for i in 0..n {
         if active[i] {
             assert_eq!(part[i].acc, full[i].acc, "acc {i}");
@@ -95,7 +96,8 @@ fn cloud_forces(u_caller: &[f64], pe: bool) -> CloudForces {
     let mass: Vec<f64> = (0..n).map(|i| (1.0 + (i % 3) as f64) / n as f64).collect();
     let hopts = HRhoOptions { eta: 2.0, tol: 1e-10, max_iter: 100 };
     let h0 = initial_guess(&tree, hopts.eta, CubicSpline::SUPPORT).unwrap();
-    let dens = density_loop::<CubicSpline, 3>(&tree, &mass, &vel, Some(&u), &h0, &hopts, None);
+    let dens =
+        density_loop::<CubicSpline, 3>(&tree, &mass, &vel, Some(&u), &h0, &hopts, None, None);
     let gamma = 5.0 / 3.0;
     let h: Vec<f64> = dens.iter().map(|d| d.h).collect();
     let rho: Vec<f64> = dens.iter().map(|d| d.rho).collect();
@@ -125,7 +127,7 @@ fn cloud_forces(u_caller: &[f64], pe: bool) -> CloudForces {
         ..HydroOptions::default()
     };
     let reach = tree.node_max(&h);
-    let f = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, None, None);
+    let f = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, None, None, None);
     let acc = f.iter().map(|f| f.acc).collect();
     let dudt = f.iter().map(|f| f.dudt).collect();
     CloudForces { mass, vel, acc, dudt }

@@ -7,8 +7,8 @@ use crate::error::{Result, SphError};
 use crate::hydro::density::density_loop;
 use crate::hydro::density::DensityOut;
 use crate::hydro::force::{force_loop, BinLimiter, ForceInput};
-use crate::hydro::viscosity::{balsara, cullen_dehnen_target, cullen_dehnen_update, switch_rate};
-use crate::hydro::{pressure_energy, Formulation, Switch};
+use crate::hydro::viscosity::switch_rate;
+use crate::hydro::{derived, Formulation, Switch};
 use crate::kernel::{with_kernel, Kernel};
 use crate::smoothing::HRhoOptions;
 use crate::tree::{KdTree, DEFAULT_LEAFSIZE};
@@ -104,8 +104,9 @@ impl<const D: usize> Simulation<D> {
         let hopts = HRhoOptions { eta: self.opts.eta, tol: self.opts.h_tol, max_iter: 100 };
         let pressure_energy = self.opts.formulation == Formulation::PressureEnergy;
         let u_smoothed = pressure_energy.then_some(u);
-        let dens =
-            density_loop::<K, D>(&self.tree, &self.mass, vel, u_smoothed, &self.h, &hopts, active);
+        let dens = density_loop::<K, D>(
+            &self.tree, &self.mass, vel, u_smoothed, &self.h, &hopts, active, None,
+        );
         let count = dens.iter().filter(|d| !d.converged).count();
         if count > 0 {
             let indices: Vec<usize> = dens
@@ -146,35 +147,23 @@ impl<const D: usize> Simulation<D> {
         limiter: Option<&BinLimiter<'_>>,
     ) -> Result<Vec<u8>> {
         let t = Instant::now();
-        let eos = self.eos;
-        let (rho, smoothed) = (&self.rho, &self.smoothed);
         let pressure_energy = self.opts.formulation == Formulation::PressureEnergy;
-        if pressure_energy {
-            let g = eos.gamma;
-            self.pressure.par_iter_mut().enumerate().for_each(|(i, p)| {
-                *p = pressure_energy::pressure(g, smoothed[i]);
-            });
-            self.sound.par_iter_mut().enumerate().for_each(|(i, c)| {
-                *c = pressure_energy::sound_speed(g, smoothed[i], rho[i]);
-            });
-        } else {
-            self.pressure
-                .par_iter_mut()
-                .enumerate()
-                .for_each(|(i, p)| *p = eos.pressure(rho[i], u[i]));
-            self.sound.par_iter_mut().zip(u.par_iter()).for_each(|(c, &u)| *c = eos.sound_speed(u));
-        }
-        let alpha_eff: Vec<f64> = (0..self.pos.len())
-            .into_par_iter()
-            .map(|i| {
-                let f = if self.opts.balsara {
-                    balsara(self.div_v[i], self.curl_v[i], self.sound[i], self.h[i])
-                } else {
-                    1.0
-                };
-                self.alpha[i] * f
-            })
-            .collect();
+        derived::pressures(
+            &self.opts,
+            &self.rho,
+            u,
+            &self.smoothed,
+            &mut self.pressure,
+            &mut self.sound,
+        );
+        let alpha_eff = derived::effective_alpha(
+            &self.opts,
+            &self.alpha,
+            &self.div_v,
+            &self.curl_v,
+            &self.sound,
+            &self.h,
+        );
         let support_h: Vec<f64> = self.h.par_iter().map(|h| K::SUPPORT * h).collect();
         let node_reach = self.tree.node_max(&support_h);
         self.timing.integrate += t.elapsed().as_secs_f64();
@@ -192,7 +181,7 @@ impl<const D: usize> Simulation<D> {
             alpha: &alpha_eff,
         };
         let forces =
-            force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach, active, limiter);
+            force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach, active, limiter, None);
         set_computed(&mut self.acc, active, |i| forces[i].acc);
         set_computed(&mut self.dudt, active, |i| forces[i].dudt);
         set_computed(&mut self.v_sig, active, |i| forces[i].v_sig);
@@ -234,23 +223,12 @@ impl<const D: usize> Simulation<D> {
         active: Option<&[bool]>,
         since: Span<'_>,
     ) {
-        let (opts, eos, old_div) = (&self.opts, self.eos, &self.div_v);
+        let (opts, old_div) = (&self.opts, &self.div_v);
         self.alpha.par_iter_mut().enumerate().for_each(|(i, alpha)| {
-            if !active.map_or(true, |a| a[i]) {
-                return;
+            if active.map_or(true, |a| a[i]) {
+                *alpha =
+                    derived::switched_alpha(opts, &dens[i], old_div[i], *alpha, u[i], since.of(i));
             }
-            let d = &dens[i];
-            let dt = since.of(i);
-            // d(div v)/dt over the last step (none at the start)
-            let rate = if dt > 0.0 { (d.div_v - old_div[i]) / dt } else { 0.0 };
-            let c = match opts.formulation {
-                Formulation::DensityEnergy => eos.sound_speed(u[i]),
-                Formulation::PressureEnergy => {
-                    pressure_energy::sound_speed(eos.gamma, d.smoothed, d.rho)
-                }
-            };
-            let target = cullen_dehnen_target(opts, d.div_v, d.curl_v, rate, c, d.h);
-            *alpha = cullen_dehnen_update(opts, *alpha, target, c, d.h, dt);
         });
     }
 }

@@ -11,7 +11,6 @@
 //! Memory layout: one array per field, every array in the current tree order (rebuilt after
 //! each drift); `id[i]` is particle i's index in the caller's order.
 
-use crate::eos::IdealGas;
 use crate::error::{Result, SphError};
 use crate::hydro::pressure_energy::Smoothed;
 use crate::hydro::{HydroOptions, Switch};
@@ -52,7 +51,6 @@ pub struct InitialState<'a, const D: usize> {
 pub struct Simulation<const D: usize> {
     kernel: KernelKind,
     opts: HydroOptions,
-    eos: IdealGas,
     periodic: Option<Periodic<D>>,
     tree: KdTree<D>,
     /// Caller's index of each particle.
@@ -158,7 +156,6 @@ impl<const D: usize> Simulation<D> {
         let mut sim = Simulation {
             kernel,
             opts,
-            eos: IdealGas { gamma: opts.gamma },
             periodic,
             id: perm.iter().map(|&p| p as u32).collect(),
             pos: tree.points().to_vec(),

@@ -142,7 +142,6 @@ impl<const D: usize> Simulation<D> {
         Ok(Simulation {
             kernel,
             opts,
-            eos: crate::eos::IdealGas { gamma: opts.gamma },
             periodic,
             tree,
             id: state.id,
