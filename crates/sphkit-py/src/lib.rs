@@ -6,6 +6,7 @@
 
 use pyo3::prelude::*;
 
+mod domain;
 mod errors;
 mod glass;
 mod kernels;
@@ -34,6 +35,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     tree::register(m)?;
     sph::register(m)?;
     sim::register(m)?;
+    domain::register(m)?;
     glass::register(m)?;
     render::register(m)?;
     Ok(())

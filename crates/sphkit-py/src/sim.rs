@@ -43,7 +43,7 @@ macro_rules! with_sim {
 }
 
 /// Options from a dict of `name: value`; unknown names are an error.
-fn options(d: Option<&Bound<'_, PyDict>>) -> PyResult<HydroOptions> {
+pub(crate) fn options(d: Option<&Bound<'_, PyDict>>) -> PyResult<HydroOptions> {
     let mut o = HydroOptions::default();
     let Some(d) = d else { return Ok(o) };
     for (k, v) in d.iter() {

@@ -1,0 +1,190 @@
+//! `_core.domain_*`: the passes of one domain of a decomposed run (see `sphkit.mpi`), on dicts
+//! of numpy arrays (positions and vectors flat, `n * dim`).
+
+use crate::errors::run;
+use crate::sim::options;
+use crate::tree::boxsize_array;
+use numpy::{IntoPyArray, PyReadonlyArray1};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use sphkit_core::domain::{self, Domain, ForceFields};
+use sphkit_core::hydro::pressure_energy::Smoothed;
+use sphkit_core::space::as_points;
+use sphkit_core::{with_dim, KernelKind};
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(domain_density, m)?)?;
+    m.add_function(wrap_pyfunction!(domain_forces, m)?)?;
+    m.add_function(wrap_pyfunction!(domain_kick, m)?)?;
+    m.add_function(wrap_pyfunction!(domain_drift, m)?)?;
+    m.add_function(wrap_pyfunction!(domain_timesteps, m)?)
+}
+
+/// The array `name` of `d` (float64, contiguous).
+fn array<'py, T: numpy::Element>(
+    d: &Bound<'py, PyDict>,
+    name: &str,
+) -> PyResult<PyReadonlyArray1<'py, T>> {
+    let v = d
+        .get_item(name)?
+        .ok_or_else(|| PyValueError::new_err(format!("domain: missing array {name:?}")))?;
+    v.extract().map_err(|e| PyValueError::new_err(format!("domain: {name}: {e}")))
+}
+
+fn slice<'a, T: numpy::Element>(a: &'a PyReadonlyArray1<'_, T>, name: &str) -> PyResult<&'a [T]> {
+    a.as_slice().map_err(|e| PyValueError::new_err(format!("domain: {name}: {e}")))
+}
+
+macro_rules! arrays {
+    ($d:expr; $($name:ident : $t:ty),* $(,)?) => {
+        $(let $name = array::<$t>($d, stringify!($name))?;)*
+        $(let $name = slice(&$name, stringify!($name))?;)*
+    };
+}
+
+fn flat<const D: usize>(v: Vec<[f64; D]>) -> Vec<f64> {
+    v.into_iter().flatten().collect()
+}
+
+/// The density pass: `h, rho, omega, div_v, curl_v, neighbours, energy, correction, alpha,
+/// searched` of the owned particles.
+#[pyfunction]
+#[pyo3(signature = (dim, kernel, opts, boxsize, fields, dt))]
+fn domain_density<'py>(
+    py: Python<'py>,
+    dim: usize,
+    kernel: &str,
+    opts: Option<&Bound<'py, PyDict>>,
+    boxsize: Option<Vec<f64>>,
+    fields: &Bound<'py, PyDict>,
+    dt: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let kernel = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
+    let o = options(opts)?;
+    arrays!(fields; pos: f64, mass: f64, id: u32, owned: bool, vel: f64, u: f64, h: f64, alpha: f64, div_v: f64);
+    let out = run(py, || {
+        with_dim!(dim, D => {
+            let d = Domain { pos: as_points::<D>(pos)?, mass, id, owned, boxsize: boxsize_array(&boxsize)? };
+            domain::density_pass::<D>(kernel, &o, &d, as_points::<D>(vel)?, u, h, alpha, div_v, dt)
+        })
+    })?;
+    let r = PyDict::new(py);
+    r.set_item("energy", out.smoothed.iter().map(|s| s.energy).collect::<Vec<f64>>().into_pyarray(py))?;
+    r.set_item(
+        "correction",
+        out.smoothed.iter().map(|s| s.correction).collect::<Vec<f64>>().into_pyarray(py),
+    )?;
+    r.set_item("h", out.h.into_pyarray(py))?;
+    r.set_item("rho", out.rho.into_pyarray(py))?;
+    r.set_item("omega", out.omega.into_pyarray(py))?;
+    r.set_item("div_v", out.div_v.into_pyarray(py))?;
+    r.set_item("curl_v", out.curl_v.into_pyarray(py))?;
+    r.set_item("neighbours", out.neighbours.into_pyarray(py))?;
+    r.set_item("alpha", out.alpha.into_pyarray(py))?;
+    r.set_item("searched", out.searched.into_pyarray(py))?;
+    Ok(r)
+}
+
+/// The force pass: `acc` (flat), `dudt`, `v_sig`, `dalpha` of the owned particles.
+#[pyfunction]
+#[pyo3(signature = (dim, kernel, opts, boxsize, fields))]
+fn domain_forces<'py>(
+    py: Python<'py>,
+    dim: usize,
+    kernel: &str,
+    opts: Option<&Bound<'py, PyDict>>,
+    boxsize: Option<Vec<f64>>,
+    fields: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let kernel = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
+    let o = options(opts)?;
+    arrays!(fields; pos: f64, mass: f64, id: u32, owned: bool, vel: f64, u: f64, h: f64, rho: f64,
+        omega: f64, energy: f64, correction: f64, alpha: f64, div_v: f64, curl_v: f64);
+    let smoothed: Vec<Smoothed> =
+        energy.iter().zip(correction).map(|(&e, &c)| Smoothed { energy: e, correction: c }).collect();
+    let (acc, dudt, v_sig, dalpha) = run(py, || {
+        with_dim!(dim, D => {
+            let d = Domain { pos: as_points::<D>(pos)?, mass, id, owned, boxsize: boxsize_array(&boxsize)? };
+            let f = ForceFields {
+                vel: as_points::<D>(vel)?, u, h, rho, omega, smoothed: &smoothed, alpha, div_v, curl_v,
+            };
+            let out = domain::force_pass::<D>(kernel, &o, &d, &f)?;
+            Ok((flat(out.acc), out.dudt, out.v_sig, out.dalpha))
+        })
+    })?;
+    let r = PyDict::new(py);
+    r.set_item("acc", acc.into_pyarray(py))?;
+    r.set_item("dudt", dudt.into_pyarray(py))?;
+    r.set_item("v_sig", v_sig.into_pyarray(py))?;
+    r.set_item("dalpha", dalpha.into_pyarray(py))?;
+    Ok(r)
+}
+
+type Kicked<'py> = (
+    Bound<'py, numpy::PyArray1<f64>>,
+    Bound<'py, numpy::PyArray1<f64>>,
+    Bound<'py, numpy::PyArray1<f64>>,
+);
+
+/// Half a kick by `dt`: new `(vel, u, alpha)`.
+#[pyfunction]
+#[pyo3(signature = (dim, opts, fields, dt))]
+fn domain_kick<'py>(
+    py: Python<'py>,
+    dim: usize,
+    opts: Option<&Bound<'py, PyDict>>,
+    fields: &Bound<'py, PyDict>,
+    dt: f64,
+) -> PyResult<Kicked<'py>> {
+    let o = options(opts)?;
+    arrays!(fields; vel: f64, u: f64, alpha: f64, acc: f64, dudt: f64, dalpha: f64);
+    let (mut vel, mut u, mut alpha) = (vel.to_vec(), u.to_vec(), alpha.to_vec());
+    run(py, || {
+        with_dim!(dim, D => {
+            let v = sphkit_core::space::as_points_mut::<D>(&mut vel)?;
+            domain::kick::<D>(&o, v, &mut u, &mut alpha, as_points::<D>(acc)?, dudt, dalpha, dt);
+            Ok(())
+        })
+    })?;
+    Ok((vel.into_pyarray(py), u.into_pyarray(py), alpha.into_pyarray(py)))
+}
+
+/// The drift by `dt`: new positions (flat), wrapped into the periodic box.
+#[pyfunction]
+#[pyo3(signature = (dim, pos, vel, dt, boxsize))]
+fn domain_drift<'py>(
+    py: Python<'py>,
+    dim: usize,
+    pos: PyReadonlyArray1<'py, f64>,
+    vel: PyReadonlyArray1<'py, f64>,
+    dt: f64,
+    boxsize: Option<Vec<f64>>,
+) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+    let mut p = slice(&pos, "pos")?.to_vec();
+    let v = slice(&vel, "vel")?;
+    run(py, || {
+        with_dim!(dim, D => domain::drift::<D>(
+            sphkit_core::space::as_points_mut::<D>(&mut p)?, as_points::<D>(v)?, dt,
+            boxsize_array(&boxsize)?))
+    })?;
+    Ok(p.into_pyarray(py))
+}
+
+/// Each particle's own time step.
+#[pyfunction]
+#[pyo3(signature = (dim, opts, fields, u_floor))]
+fn domain_timesteps<'py>(
+    py: Python<'py>,
+    dim: usize,
+    opts: Option<&Bound<'py, PyDict>>,
+    fields: &Bound<'py, PyDict>,
+    u_floor: f64,
+) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+    let o = options(opts)?;
+    arrays!(fields; h: f64, v_sig: f64, acc: f64, u: f64, dudt: f64);
+    let dt = run(py, || {
+        with_dim!(dim, D => Ok(domain::timesteps::<D>(&o, h, v_sig, as_points::<D>(acc)?, u, dudt, u_floor)))
+    })?;
+    Ok(dt.into_pyarray(py))
+}

@@ -1,0 +1,63 @@
+"""Moving particles between ranks: migration to their owners and halo copies, as dicts of
+numpy arrays (one entry per field) sent with one all-to-all each."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def subset(fields: dict, index) -> dict:
+    """The particles ``index`` of every field."""
+    return {k: v[index] for k, v in fields.items()}
+
+
+def concat(parts: list[dict], template: dict) -> dict:
+    """The fields of ``parts`` one after another (the field set and dtypes of ``template``)."""
+    out = {}
+    for k, v in template.items():
+        chunks = [p[k] for p in parts if len(p[k])]
+        out[k] = np.concatenate(chunks) if chunks else v[:0].copy()
+    return out
+
+
+def alltoall(comm, outgoing: list[dict], template: dict) -> dict:
+    """Send ``outgoing[r]`` to rank r; the particles received, in rank order."""
+    return concat(comm.alltoall(outgoing), template)
+
+
+def migrate(comm, fields: dict, dest: np.ndarray) -> dict:
+    """Particles to the ranks ``dest``: each rank keeps its own and receives the others'."""
+    out = [subset(fields, np.flatnonzero(dest == r)) for r in range(comm.size)]
+    return alltoall(comm, out, fields)
+
+
+def box_gap2(pos: np.ndarray, lo: np.ndarray, hi: np.ndarray, boxsize) -> np.ndarray:
+    """Squared distance of each point from the box ``[lo, hi]`` (periodic: the nearest image)."""
+
+    def gap(x):
+        return np.maximum(np.maximum(lo - x, x - hi), 0.0)
+
+    g = gap(pos)
+    if boxsize is not None:
+        length = np.asarray(boxsize)
+        g = np.minimum(g, np.minimum(gap(pos + length), gap(pos - length)))
+    return (g * g).sum(axis=1)
+
+
+def halo(comm, fields: dict, boxes: list, reach: np.ndarray, own_reach=None, boxsize=None) -> dict:
+    """The halo of this rank: every other rank's particles within ``reach[r]`` of this rank's
+    box ``boxes[r] = (lo, hi)`` (or, with ``own_reach``, within their own reach of it).
+    Particles may go to several ranks; none is sent to its own."""
+    out = []
+    pos = fields["pos"]
+    for r in range(comm.size):
+        lo, hi = boxes[r]
+        if r == comm.rank or not np.all(lo <= hi) or len(pos) == 0:
+            out.append(subset(fields, slice(0, 0)))
+            continue
+        limit = np.full(len(pos), reach[r])
+        if own_reach is not None:
+            limit = np.maximum(limit, own_reach)
+        near = box_gap2(pos, lo, hi, boxsize) < limit * limit
+        out.append(subset(fields, np.flatnonzero(near)))
+    return alltoall(comm, out, fields)

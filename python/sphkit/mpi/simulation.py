@@ -1,0 +1,366 @@
+"""``sphkit.mpi.Simulation``: the SPH solver of :class:`sphkit.Simulation` decomposed over MPI
+ranks, the same answer bit for bit on any number of ranks.
+
+Each rank owns the particles of a contiguous range of Morton keys (:mod:`.decompose`) and
+computes only those; before each loop it imports halo copies of the other ranks' particles
+that its particles' supports reach (:mod:`.exchange`). The Rust core's domain passes sum every
+particle's neighbours in the order of their global ids, halo copies carry their owners' exact
+coordinates, and the only sum across ranks that steers the run (the mean u of the energy
+criterion) is exact (:mod:`.reduce`): so a particle's bits do not depend on the ranks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from mpi4py import MPI
+
+from .. import _core
+from .._validate import as_boxsize, as_points, per_particle
+from ..kernels import check_kernel_name
+from ..sim.simulation import (
+    MORRIS_MONAGHAN_ALPHA_MIN,
+    SCHEME_DEFAULTS,
+    _core_options,
+    _option_value,
+    _origin,
+)
+from . import decompose, exchange
+from .reduce import exact_sum
+
+#: Halo reach of the density loop, in units of the largest support of a rank's particles
+#: (the loop searches 1.12 supports; a particle whose h grows further makes the halo grow).
+DENSITY_MARGIN = 1.3
+
+VECTORS = ("pos", "vel", "acc")
+
+
+class Simulation:
+    """An SPH simulation decomposed over the ranks of ``comm``; the arguments of
+    :class:`sphkit.Simulation` (every rank passes the same initial state) plus ``comm``.
+
+    Global time steps only (``timesteps="global"``), no corrector iterations yet.
+    ``fields()`` and ``diagnostics()`` gather to every rank.
+    """
+
+    def __init__(
+        self,
+        pos,
+        vel=None,
+        mass=1.0,
+        u=1.0,
+        h=None,
+        boxsize=None,
+        origin=None,
+        kernel: str = "cubic_spline",
+        ids=None,
+        comm=None,
+        **scheme,
+    ):
+        self.comm = MPI.COMM_WORLD if comm is None else comm
+        pos = as_points(pos, "pos")
+        n, dim = pos.shape
+        unknown = set(scheme) - set(SCHEME_DEFAULTS)
+        if unknown:
+            raise ValueError(f"unknown scheme option(s) {sorted(unknown)}")
+        check_kernel_name(kernel)
+        options = {k: _option_value(k, v) for k, v in scheme.items()}
+        if options.get("switch") == "morris_monaghan":
+            options.setdefault("alpha_min", MORRIS_MONAGHAN_ALPHA_MIN)
+        self.scheme = {**SCHEME_DEFAULTS, **options}
+        if self.scheme["timesteps"] != "global":
+            raise ValueError(
+                'timesteps: sphkit.mpi runs global time steps only (timesteps="global")'
+            )
+        if self.scheme["corrector_iterations"]:
+            raise ValueError("corrector_iterations: not supported by sphkit.mpi yet (use 0)")
+        self._opts = _core_options(options)
+        _core.check_scheme(self._opts)
+        self.dim, self.kernel = dim, kernel
+        self.boxsize = as_boxsize(boxsize, dim)
+        self.origin = _origin(origin, dim)
+        vel = np.zeros_like(pos) if vel is None else as_points(vel, "vel", dim=dim)
+        mass = per_particle(mass, n, "mass")
+        u = per_particle(u, n, "u", allow_zero=True)
+        if h is None:
+            unit = (2.0, np.pi, 4.0 / 3.0 * np.pi)[dim - 1]
+            k = int(round(unit * self.scheme["eta"] ** dim))
+            h = _core.smoothing_length_knn(
+                np.ascontiguousarray(pos - self.origin), min(k, n), self.boxsize, 0
+            )
+        h = per_particle(h, n, "h")
+        self.ids = np.arange(n, dtype=np.int64) if ids is None else np.asarray(ids, np.int64)
+        self.n = n
+        self.time, self.steps, self.updates = 0.0, 0, 0
+        self._edges = None
+        self._log = []
+        #: Particles this rank received from others: by migration, and as halo copies.
+        self.migrated, self.halo_copies = 0, 0
+        lo, length = self._key_box(pos - self.origin)
+        self._key_lo, self._key_length = lo, length
+        mine = self._destinations(pos - self.origin, np.ones(n, np.int64)) == self.comm.rank
+        zero = np.zeros(n)
+        every = {
+            "pos": np.ascontiguousarray(pos - self.origin),
+            "vel": np.array(vel, dtype=np.float64),
+            "acc": np.zeros_like(pos),
+            "id": np.arange(n, dtype=np.uint32),
+            "mass": mass,
+            "u": u.copy(),
+            "h": h.copy(),
+            "alpha": np.full(n, self._alpha0()),
+            **{k: zero.copy() for k in ("dudt", "dalpha", "div_v", "curl_v", "rho", "omega")},
+            **{k: zero.copy() for k in ("energy", "correction", "v_sig")},
+            "neighbours": np.zeros(n, np.uint32),
+        }
+        self.f = exchange.subset(every, np.flatnonzero(mine))
+        self._evaluate(self.f["vel"], self.f["u"], 0.0)
+        self.dt = self._timestep()
+        self._log.append(self._diagnostics())
+
+    # -- set-up helpers ------------------------------------------------------------------
+    def _alpha0(self) -> float:
+        s = self.scheme
+        return s["alpha_max"] if s["switch"] == "constant" else s["alpha_min"]
+
+    def _key_box(self, pos):
+        """The box the Morton keys span: the periodic box, or the particles' extent grown by
+        half (open boundaries; keys outside are clipped to its faces)."""
+        if self.boxsize is not None:
+            return np.zeros(self.dim), np.asarray(self.boxsize, dtype=np.float64)
+        lo, hi = pos.min(axis=0), pos.max(axis=0)
+        pad = 0.5 * np.maximum(hi - lo, 1e-300)
+        return lo - pad, (hi - lo) + 2 * pad
+
+    def _destinations(self, pos, cost) -> np.ndarray:
+        """The rank of each particle: its key's bin in the (re-)split of the global cost."""
+        keys = decompose.morton_keys(pos, self._key_lo, self._key_length)
+        bins = decompose.prefix(keys, self.dim)
+        hist = cost_histogram(self.comm, bins, cost)
+        if self._edges is None or decompose.imbalance(hist, self._edges) > decompose.IMBALANCE:
+            self._edges = decompose.split(hist, self.comm.size)
+        return decompose.owners(bins, self._edges)
+
+    # -- the step --------------------------------------------------------------------------
+    def _boxes(self, reach_local: float):
+        """Every rank's box of owned particles and reach."""
+        pos = self.f["pos"]
+        if len(pos):
+            box = (pos.min(axis=0), pos.max(axis=0))
+        else:
+            box = (np.full(self.dim, np.inf), np.full(self.dim, -np.inf))
+        gathered = self.comm.allgather((box, reach_local))
+        return [b for b, _ in gathered], np.array([r for _, r in gathered])
+
+    def _evaluate(self, vel, u, dt) -> None:
+        """Densities and forces of the owned particles at the current positions, with the
+        (predicted) velocities and energies ``vel`` and ``u``."""
+        f, comm = self.f, self.comm
+        n_own = len(f["mass"])
+        f_pred = dict(f, vel=vel, u=u)
+        margin = DENSITY_MARGIN * (float(f["h"].max()) if n_own else 0.0)
+        while True:
+            boxes, reach = self._boxes(margin)
+            names = ("pos", "mass", "id", "vel", "u")
+            halo = exchange.halo(
+                comm, {k: f_pred[k] for k in names}, boxes, reach, boxsize=self.boxsize
+            )
+            local = self._local_from(f_pred, halo, names)
+            local["h"] = np.concatenate([f["h"], np.ones(len(halo["mass"]))])
+            local["alpha"] = np.concatenate([f["alpha"], np.zeros(len(halo["mass"]))])
+            local["div_v"] = np.concatenate([f["div_v"], np.zeros(len(halo["mass"]))])
+            d = _core.domain_density(self.dim, self.kernel, self._opts, self.boxsize, local, dt)
+            searched = float(d["searched"][:n_own].max()) if n_own else 0.0
+            short = comm.allreduce(searched > margin, op=MPI.LOR)
+            if not short:
+                break
+            margin = max(margin, DENSITY_MARGIN * searched)
+            margin = comm.allreduce(margin, op=MPI.MAX)
+        for k in ("h", "rho", "omega", "div_v", "curl_v", "neighbours", "energy", "correction"):
+            f[k] = d[k][:n_own].copy()
+        f["alpha"] = d["alpha"][:n_own].copy()
+        support = float(f["h"].max()) if n_own else 0.0
+        boxes, reach = self._boxes(support)
+        names = ("pos", "mass", "id", "vel", "u", "h", "rho", "omega", "energy", "correction")
+        names = names + ("alpha", "div_v", "curl_v")
+        f_pred = dict(f, vel=vel, u=u)
+        halo = exchange.halo(
+            comm,
+            {k: f_pred[k] for k in names},
+            boxes,
+            reach,
+            own_reach=f_pred["h"],
+            boxsize=self.boxsize,
+        )
+        self.halo_copies += len(halo["mass"])
+        local = self._local_from(f_pred, halo, names)
+        out = _core.domain_forces(self.dim, self.kernel, self._opts, self.boxsize, local)
+        f["acc"] = out["acc"][: n_own * self.dim].reshape(n_own, self.dim).copy()
+        for k in ("dudt", "v_sig", "dalpha"):
+            f[k] = out[k][:n_own].copy()
+
+    def _local_from(self, fields, halo, names) -> dict:
+        out = {}
+        for k in names:
+            v = np.concatenate([fields[k], halo[k]]) if len(halo[k]) else fields[k]
+            out[k] = np.ascontiguousarray(v).ravel()
+        out["owned"] = np.arange(len(out["mass"])) < len(fields["mass"])
+        return out
+
+    def _kick(self, half: float) -> None:
+        f = self.f
+        vel, u, alpha = _core.domain_kick(
+            self.dim,
+            self._opts,
+            {
+                "vel": np.ascontiguousarray(f["vel"]).ravel(),
+                "u": f["u"],
+                "alpha": f["alpha"],
+                "acc": np.ascontiguousarray(f["acc"]).ravel(),
+                "dudt": f["dudt"],
+                "dalpha": f["dalpha"],
+            },
+            half,
+        )
+        f["vel"], f["u"], f["alpha"] = vel.reshape(-1, self.dim), u, alpha
+
+    def _energy_floor(self) -> float:
+        f = self.f
+        mass = exact_sum(self.comm, f["mass"])
+        mu = exact_sum(self.comm, f["mass"] * f["u"])
+        return self.scheme["energy_floor"] * (mu / mass)
+
+    def _timestep(self) -> float:
+        f = self.f
+        fields = {
+            "h": f["h"],
+            "v_sig": f["v_sig"],
+            "acc": np.ascontiguousarray(f["acc"]).ravel(),
+            "u": f["u"],
+            "dudt": f["dudt"],
+        }
+        dts = _core.domain_timesteps(self.dim, self._opts, fields, self._energy_floor())
+        dt = self.comm.allreduce(float(dts.min()) if len(dts) else np.inf, op=MPI.MIN)
+        if not (np.isfinite(dt) and dt > 1e-300):
+            raise RuntimeError(f"time step {dt} too small at t = {self.time}")
+        return dt
+
+    def step(self, dt_max: float = np.inf) -> None:
+        """One kick-drift-kick step of length ``min(dt, dt_max)`` (the serial step)."""
+        dt = min(self.dt, float(dt_max))
+        half = 0.5 * dt
+        self._kick(half)
+        f = self.f
+        pos = _core.domain_drift(
+            self.dim,
+            np.ascontiguousarray(f["pos"]).ravel(),
+            np.ascontiguousarray(f["vel"]).ravel(),
+            dt,
+            self.boxsize,
+        )
+        f["pos"] = pos.reshape(-1, self.dim)
+        cost = np.maximum(f["neighbours"].astype(np.int64), 1)
+        if self.boxsize is None:
+            self._key_lo, self._key_length = self._key_box_global()
+        dest = self._destinations(f["pos"], cost)
+        self.migrated += int(np.count_nonzero(dest != self.comm.rank))
+        self.f = f = exchange.migrate(self.comm, f, dest)
+        vel_pred = f["vel"] + half * f["acc"]
+        u_pred = f["u"] + half * f["dudt"]
+        self._evaluate(vel_pred, u_pred, dt)
+        self._kick(half)
+        self.time += dt
+        self.steps += 1
+        self.updates += self.n
+        self.dt = self._timestep()
+        self._log.append(self._diagnostics())
+
+    def _key_box_global(self):
+        pos = self.f["pos"]
+        lo = pos.min(axis=0) if len(pos) else np.full(self.dim, np.inf)
+        hi = pos.max(axis=0) if len(pos) else np.full(self.dim, -np.inf)
+        lo, hi = _allreduce(self.comm, lo, MPI.MIN), _allreduce(self.comm, hi, MPI.MAX)
+        pad = 0.5 * np.maximum(hi - lo, 1e-300)
+        return lo - pad, (hi - lo) + 2 * pad
+
+    def advance_to(self, t_end: float, max_steps: int = 10**9) -> int:
+        """Advance to ``t_end`` as the serial ``advance_to`` does (no sliver of a last step)."""
+        taken = 0
+        while self.time < t_end and taken < max_steps:
+            remaining = t_end - self.time
+            dt_max = 0.5 * remaining if self.dt < remaining < 1.5 * self.dt else remaining
+            self.step(dt_max)
+            if t_end - self.time < 1e-12 * max(abs(t_end), 1.0):
+                self.time = t_end
+            taken += 1
+        return taken
+
+    def run(self, t_end: float, max_steps: int = 10**9) -> None:
+        """Advance to ``t_end``."""
+        t_end = float(t_end)
+        if not np.isfinite(t_end) or t_end < self.time:
+            raise ValueError(f"t_end: must be finite and >= the current time {self.time}")
+        self.advance_to(t_end, max_steps)
+
+    # -- output ------------------------------------------------------------------------------
+    def _diagnostics(self) -> dict:
+        f = self.f
+        m = f["mass"]
+        local = np.concatenate(
+            [
+                [m.sum()],
+                (m[:, None] * f["vel"]).sum(axis=0),
+                [0.5 * (m * (f["vel"] ** 2).sum(axis=1)).sum(), (m * f["u"]).sum()],
+            ]
+        )
+        total = self.comm.allreduce(local, op=MPI.SUM)
+        d = self.dim
+        mom = np.zeros(3)
+        mom[:d] = total[1 : 1 + d]
+        return {
+            "time": self.time,
+            "mass": total[0],
+            "momentum": mom,
+            "kinetic": total[1 + d],
+            "internal": total[2 + d],
+        }
+
+    def diagnostics(self) -> dict:
+        """Conserved quantities after every step (sums over ranks, for diagnostics only)."""
+        keys = ("time", "mass", "momentum", "kinetic", "internal")
+        out = {k: np.array([row[k] for row in self._log]) for k in keys}
+        out["total"] = out["kinetic"] + out["internal"]
+        return out
+
+    def fields(self) -> dict:
+        """Every particle's fields in the caller's order, gathered to every rank (``pos`` in
+        the caller's frame)."""
+        parts = self.comm.allgather(self.f)
+        every = exchange.concat(parts, self.f)
+        order = np.argsort(every["id"], kind="stable")
+        out = {k: v[order] for k, v in every.items()}
+        out["pos"] = out["pos"] + self.origin
+        out["P"] = pressure(self.scheme, out)
+        return out
+
+
+def pressure(scheme: dict, f: dict) -> np.ndarray:
+    """Pressures from the fields (as the force loop computes them)."""
+    gamma = scheme["gamma"]
+    if scheme["formulation"] == "pressure_energy":
+        return (gamma - 1.0) * f["energy"]
+    return (gamma - 1.0) * f["rho"] * f["u"]
+
+
+def cost_histogram(comm, bins, cost) -> np.ndarray:
+    """The global cost per key bin: each rank's, summed as integers."""
+    local = np.zeros(2**decompose.HIST_BITS, dtype=np.int64)
+    np.add.at(local, bins, cost)
+    return _allreduce(comm, local, MPI.SUM)
+
+
+def _allreduce(comm, x: np.ndarray, op) -> np.ndarray:
+    """Element-wise reduction of a numpy array over the ranks (buffer-based)."""
+    x = np.ascontiguousarray(x)
+    out = np.empty_like(x)
+    comm.Allreduce(x, out, op=op)
+    return out

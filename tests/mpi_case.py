@@ -1,0 +1,72 @@
+"""One decomposed run for tests/test_mpi.py: ``mpiexec -n K python -m mpi4py tests/mpi_case.py
+CASE STEPS OUT.npz`` runs CASE for STEPS steps with ``sphkit.mpi.Simulation`` and writes every
+field, gathered in the caller's order, to OUT.npz (rank 0). ``python tests/mpi_case.py CASE
+STEPS OUT.npz --serial`` runs the same with the serial ``sphkit.Simulation``."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+import sphkit
+
+FIELDS = ("pos", "vel", "acc", "mass", "u", "h", "rho", "alpha", "div_v", "dudt")
+
+
+def initial(case: str):
+    """The initial state and scheme of a case (from a problem's serial set-up)."""
+    if case == "sedov":
+        sim = sphkit.problems.sedov(dim=3, n=10)
+    elif case == "sedov_pe":
+        sim = sphkit.problems.sedov(
+            dim=3, n=10, formulation="pressure_energy", switch="morris_monaghan"
+        )
+    elif case == "sod":
+        sim = sphkit.problems.sod(dim=3, n=24, width=12, eta=2.4)
+    elif case == "open":
+        # a hot ball in open space: a 9^3 lattice, the centre's 27 particles 100 times hotter
+        axis = np.arange(9) / 9.0
+        pos = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), -1).reshape(-1, 3)
+        hot = (np.abs(pos - 4 / 9) < 1.5 / 9).all(axis=1)
+        sim = sphkit.Simulation(pos, None, 1.0 / 729, np.where(hot, 100.0, 1.0))
+    else:
+        raise SystemExit(f"unknown case {case!r}")
+    f = sim.fields()
+    ics = {
+        "pos": f["pos"],
+        "vel": f["vel"],
+        "mass": f["mass"],
+        "u": f["u"],
+        "h": f["h"],
+        "boxsize": sim.boxsize,
+        "origin": sim.origin,
+        "kernel": sim.kernel,
+    }
+    return ics, dict(sim.scheme)
+
+
+def main() -> None:
+    case, steps, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+    ics, scheme = initial(case)
+    if "--serial" in sys.argv:
+        sim = sphkit.Simulation(**ics, **scheme)
+        rank = 0
+    else:
+        from sphkit import mpi
+
+        sim = mpi.Simulation(**ics, **scheme)
+        rank = sim.comm.rank
+    for _ in range(steps):
+        sim.step()
+    f = sim.fields()
+    moved = [0, 0]
+    if rank is not None and hasattr(sim, "comm"):
+        moved = sim.comm.allreduce(np.array([sim.migrated, sim.halo_copies]))
+    if rank == 0:
+        d = sim.diagnostics()
+        np.savez(out, time=sim.time, total=d["total"], moved=moved, **{k: f[k] for k in FIELDS})
+
+
+if __name__ == "__main__":
+    main()
