@@ -1,7 +1,10 @@
 """One decomposed run for tests/test_mpi.py: ``mpiexec -n K python -m mpi4py tests/mpi_case.py
 CASE STEPS OUT.npz`` runs CASE for STEPS steps with ``sphkit.mpi.Simulation`` and writes every
 field, gathered in the caller's order, to OUT.npz (rank 0). ``python tests/mpi_case.py CASE
-STEPS OUT.npz --serial`` runs the same with the serial ``sphkit.Simulation``."""
+STEPS OUT.npz --serial`` runs the same with the serial ``sphkit.Simulation`` and
+``ordered_sums=True``, ``--plain`` without (sums in tree order). ``--restart-at K`` (MPI)
+saves the state after K steps, restores it into a fresh ``sphkit.mpi.Simulation`` through a
+serial one (what a restart file holds) and goes on from there."""
 
 from __future__ import annotations
 
@@ -43,21 +46,28 @@ def initial(case: str):
         "origin": sim.origin,
         "kernel": sim.kernel,
     }
-    return ics, dict(sim.scheme)
+    scheme = dict(sim.scheme)
+    scheme.pop("ordered_sums", None)
+    return ics, scheme
 
 
 def main() -> None:
     case, steps, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
     ics, scheme = initial(case)
-    if "--serial" in sys.argv:
-        sim = sphkit.Simulation(**ics, **scheme)
+    restart_at = (
+        int(sys.argv[sys.argv.index("--restart-at") + 1]) if "--restart-at" in sys.argv else None
+    )
+    if "--serial" in sys.argv or "--plain" in sys.argv:
+        sim = sphkit.Simulation(**ics, **scheme, ordered_sums="--serial" in sys.argv)
         rank = 0
     else:
         from sphkit import mpi
 
         sim = mpi.Simulation(**ics, **scheme)
         rank = sim.comm.rank
-    for _ in range(steps):
+    for k in range(steps):
+        if k == restart_at:
+            sim = mpi.Simulation.from_serial(sim.serial_view(), sim.comm)
         sim.step()
     f = sim.fields()
     moved = [0, 0]

@@ -26,13 +26,15 @@ FIELDS = ("pos", "vel", "acc", "mass", "u", "h", "rho", "alpha", "div_v", "dudt"
 STEPS = {"sedov": 12, "sedov_pe": 8, "sod": 12, "open": 10}
 
 
-def run(case: str, ranks: int | None, out: Path) -> dict:
+def run(case: str, ranks: int | str, out: Path, *extra: str) -> dict:
+    """Run a case on ``ranks`` MPI ranks, or serially (``"serial"``: ordered sums; ``"plain"``:
+    the serial code's default tree-order sums)."""
     env = dict(os.environ, RAYON_NUM_THREADS="1")
-    if ranks is None:
-        cmd = [sys.executable, str(CASE), case, str(STEPS[case]), str(out), "--serial"]
+    if isinstance(ranks, str):
+        cmd = [sys.executable, str(CASE), case, str(STEPS[case]), str(out), f"--{ranks}"]
     else:
         cmd = [MPIEXEC, "-n", str(ranks), sys.executable, "-m", "mpi4py", str(CASE)]
-        cmd += [case, str(STEPS[case]), str(out)]
+        cmd += [case, str(STEPS[case]), str(out), *extra]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
     assert done.returncode == 0, done.stderr[-3000:]
     with np.load(out) as z:
@@ -42,22 +44,35 @@ def run(case: str, ranks: int | None, out: Path) -> dict:
 @pytest.mark.parametrize("case", ["sedov", "sod", "open", "sedov_pe"])
 def test_every_field_is_bitwise_equal_on_1_to_4_ranks(case, tmp_path):
     runs = {k: run(case, k, tmp_path / f"{k}.npz") for k in (1, 2, 3, 4)}
-    serial = run(case, None, tmp_path / "serial.npz")
+    runs["serial"] = run(case, "serial", tmp_path / "serial.npz")
+    plain = run(case, "plain", tmp_path / "plain.npz")
     base = runs[1]
-    for k in (2, 3, 4):
+    moved = {k: tuple(int(v) for v in runs[k]["moved"]) for k in (2, 3, 4)}
+    print(f"{case}: (migrated, halo copies) summed over the steps and ranks: {moved}")
+    assert all(halo > 0 for _, halo in moved.values())
+    for k in (2, 3, 4, "serial"):
         for name in FIELDS:
             a, b = base[name], runs[k][name]
             differ = int(np.count_nonzero(a.view(np.uint64) != b.view(np.uint64)))
             assert differ == 0, f"{case}: {name} differs in {differ} values between 1 and {k} ranks"
-    # the serial code sums in tree order: the same answer to round-off
+    # the serial code's default sums in tree order: the same answer to round-off
     worst = 0.0
     for name in FIELDS:
-        a, b = base[name], serial[name]
+        a, b = base[name], plain[name]
         scale = np.max(np.abs(b)) + 1e-300
         worst = max(worst, float(np.max(np.abs(a - b)) / scale))
     print(f"{case}: t = {float(base['time']):.4g}, largest difference from serial {worst:.2e}")
     assert worst < 1e-8, f"{case}: differs from the serial run by {worst:.2e}"
-    assert float(base["time"]) == pytest.approx(float(serial["time"]), rel=1e-10)
+    assert float(base["time"]) == pytest.approx(float(plain["time"]), rel=1e-10)
+
+
+def test_a_restored_state_continues_bit_for_bit(tmp_path):
+    """Through a serial view (what restart files and snapshots hold) and back onto 3 ranks."""
+    straight = run("sod", 2, tmp_path / "straight.npz")
+    restored = run("sod", 3, tmp_path / "restored.npz", "--restart-at", "5")
+    for name in FIELDS:
+        a, b = straight[name], restored[name]
+        assert np.array_equal(a.view(np.uint64), b.view(np.uint64)), name
 
 
 def test_a_rank_that_raises_ends_the_job(tmp_path):

@@ -45,18 +45,39 @@ def _demo(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     """A simulation driven by a parameter file."""
-    from .sim.runner import Runner
+    from .sim.runner import Runner, mpi_world
 
     if args.restart and args.overwrite:
         raise ValueError("--restart and --overwrite exclude each other")
     progress = False if args.quiet else None
+    comm = mpi_world()
+    if comm is not None:
+        _abort_on_error(comm)
     runner = Runner(
-        args.params, args.set, restart=args.restart, overwrite=args.overwrite, progress=progress
+        args.params,
+        args.set,
+        restart=args.restart,
+        overwrite=args.overwrite,
+        progress=progress,
+        comm=comm,
     )
     result = runner.run()
     if result.stopped_by is not None:
         return 128 + int(result.stopped_by)
     return 0
+
+
+def _abort_on_error(comm) -> None:
+    """Under MPI, an error on one rank ends the whole job (the other ranks would wait for it
+    in their next collective call forever): print it, then abort every rank."""
+    hook = sys.excepthook
+
+    def abort(kind, value, tb):
+        hook(kind, value, tb)
+        sys.stderr.flush()
+        comm.Abort(1)
+
+    sys.excepthook = abort
 
 
 def _add_run(sub) -> None:
@@ -213,7 +234,19 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except (ValueError, TypeError, RuntimeError, OSError) as exc:
         print(f"sphkit: error: {_one_line(exc)}", file=sys.stderr)
+        _abort_other_ranks(2)
         return 2
+
+
+def _abort_other_ranks(code: int) -> None:
+    """Under MPI with several ranks, end every rank: the others would wait forever."""
+    if "mpi4py" not in sys.modules:
+        return
+    from mpi4py import MPI
+
+    if MPI.Is_initialized() and not MPI.Is_finalized() and MPI.COMM_WORLD.size > 1:
+        sys.stderr.flush()
+        MPI.COMM_WORLD.Abort(code)
 
 
 def _one_line(exc: BaseException) -> str:

@@ -31,7 +31,26 @@ from .reduce import exact_sum
 #: (the loop searches 1.12 supports; a particle whose h grows further makes the halo grow).
 DENSITY_MARGIN = 1.3
 
-VECTORS = ("pos", "vel", "acc")
+#: The serial core's state arrays (``sphkit.Simulation._core.state()``) and the fields here.
+CORE_FIELDS = {
+    "pos": "pos",
+    "vel": "vel",
+    "acc": "acc",
+    "mass": "mass",
+    "u": "u",
+    "h": "h",
+    "alpha": "alpha",
+    "rho": "rho",
+    "omega": "omega",
+    "div_v": "div_v",
+    "curl_v": "curl_v",
+    "dudt": "dudt",
+    "dalpha": "dalpha",
+    "v_sig": "v_sig",
+    "smoothed_energy": "energy",
+    "smoothed_correction": "correction",
+    "neighbours": "neighbours",
+}
 
 
 class Simulation:
@@ -116,6 +135,119 @@ class Simulation:
         self._evaluate(self.f["vel"], self.f["u"], 0.0)
         self.dt = self._timestep()
         self._log.append(self._diagnostics())
+
+    @classmethod
+    def from_serial(cls, sim, comm=None) -> Simulation:
+        """The decomposed continuation of a serial :class:`sphkit.Simulation` (e.g. one read
+        from a restart file, or a problem's set-up): every per-particle array and counter
+        carried over bit for bit, so the run continues as the serial one would with
+        ``ordered_sums``."""
+        comm = MPI.COMM_WORLD if comm is None else comm
+        self = cls.__new__(cls)
+        self.comm = comm
+        self.dim, self.kernel = sim.dim, sim.kernel
+        self.scheme = {**SCHEME_DEFAULTS, **sim.scheme}
+        self._check_scheme()
+        self._opts = _core_options(
+            {k: v for k, v in self.scheme.items() if k in SCHEME_DEFAULTS and k != "ordered_sums"}
+        )
+        self.boxsize, self.origin = sim.boxsize, np.asarray(sim.origin, dtype=np.float64)
+        self.ids = np.asarray(sim.ids, dtype=np.int64)
+        st = sim._core.state()
+        order = np.argsort(st["id"], kind="stable")
+        take = {k: np.asarray(st[k])[order] for k in CORE_FIELDS}
+        every = {CORE_FIELDS[k]: v for k, v in take.items()}
+        every["id"] = np.asarray(st["id"])[order].astype(np.uint32)
+        self.n = len(order)
+        self.time, self.dt = float(st["time"]), float(st["dt"])
+        self.steps, self.updates = int(st["steps"]), int(st["updates"])
+        self._log = [
+            {
+                "time": float(st["log_time"][i]),
+                "mass": float(st["log_mass"][i]),
+                "momentum": np.asarray(st["log_momentum"][i], dtype=np.float64),
+                "kinetic": float(st["log_kinetic"][i]),
+                "internal": float(st["log_internal"][i]),
+            }
+            for i in range(len(st["log_time"]))
+        ]
+        self.migrated, self.halo_copies = 0, 0
+        self._edges = None
+        self._key_lo, self._key_length = self._key_box(every["pos"])
+        cost = np.maximum(every["neighbours"].astype(np.int64), 1)
+        mine = self._destinations(every["pos"], cost) == comm.rank
+        self.f = exchange.subset(every, np.flatnonzero(mine))
+        return self
+
+    def _check_scheme(self) -> None:
+        if self.scheme["timesteps"] != "global":
+            raise ValueError(
+                'timesteps: sphkit.mpi runs global time steps only (timesteps="global")'
+            )
+        if self.scheme["corrector_iterations"]:
+            raise ValueError("corrector_iterations: not supported by sphkit.mpi yet (use 0)")
+
+    def state(self) -> dict:
+        """The whole state in the serial core's layout (``sphkit.Simulation._core.state()``),
+        gathered to every rank (collective): what restart files and snapshots hold."""
+        parts = self.comm.allgather(self.f)
+        every = exchange.concat(parts, self.f)
+        order = np.argsort(every["id"], kind="stable")
+        every = {k: v[order] for k, v in every.items()}
+        st = {core: every[ours] for core, ours in CORE_FIELDS.items()}
+        st["id"] = every["id"].astype(np.uint32)
+        st["pressure"] = pressure(self.scheme, every)
+        gamma = self.scheme["gamma"]
+        if self.scheme["formulation"] == "pressure_energy":
+            st["sound"] = np.sqrt(gamma * st["pressure"] / every["rho"])
+        else:
+            st["sound"] = np.sqrt(gamma * (gamma - 1.0) * every["u"])
+        log = self._log
+        st.update(
+            time=self.time,
+            dt=self.dt,
+            steps=self.steps,
+            updates=self.updates,
+            log_time=np.array([r["time"] for r in log]),
+            log_mass=np.array([r["mass"] for r in log]),
+            log_kinetic=np.array([r["kinetic"] for r in log]),
+            log_internal=np.array([r["internal"] for r in log]),
+            log_momentum=np.array([r["momentum"] for r in log]).reshape(-1, 3),
+            timing=np.zeros(4),
+            blocks_ti_begin=np.zeros(0, np.uint64),
+            blocks_ti_end=np.zeros(0, np.uint64),
+            blocks_bin=np.zeros(0, np.uint8),
+            blocks_vel_pred=np.zeros((0, self.dim)),
+            blocks_u_pred=np.zeros(0),
+            blocks_segment=np.zeros(4),
+            blocks_ti_now=0,
+            blocks_running=False,
+        )
+        return st
+
+    def serial_view(self):
+        """A serial :class:`sphkit.Simulation` holding this run's state bit for bit (gathered
+        on every rank; collective), for the snapshot and restart writers."""
+        from ..sim.simulation import Simulation as Serial
+
+        scheme = {**self.scheme, "ordered_sums": True}
+        return Serial._restore(
+            self.state(), self.dim, self.kernel, scheme, self.boxsize, self.origin, self.ids
+        )
+
+    @property
+    def _core(self):
+        """The interface ``sphkit run`` drives (the serial simulation's core's): this object."""
+        return self
+
+    def bin_histogram(self) -> np.ndarray:
+        """Particles per time bin: one bin, global time steps."""
+        return np.array([self.n], dtype=np.int64)
+
+    def last_diagnostics(self):
+        """``(time, mass, momentum, kinetic, internal)`` after the last step."""
+        r = self._log[-1]
+        return r["time"], r["mass"], list(r["momentum"]), r["kinetic"], r["internal"]
 
     # -- set-up helpers ------------------------------------------------------------------
     def _alpha0(self) -> float:

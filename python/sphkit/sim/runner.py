@@ -143,9 +143,14 @@ class Runner:
         overwrite=False,
         progress=None,
         stop_after_steps=None,
+        comm=None,
     ):
         """``stop_after_steps``: send this process SIGINT after that many steps (to test the
-        interruption and restart path deterministically)."""
+        interruption and restart path deterministically). ``comm``: an MPI communicator of
+        more than one rank runs the simulation decomposed (:mod:`sphkit.mpi`); rank 0 writes
+        every file and prints, all ranks take every decision together."""
+        self.comm = comm
+        self.root = comm is None or comm.rank == 0
         self.params_path = Path(params_path)
         self.stop_after_steps = stop_after_steps
         self.params = P.read_params(self.params_path, list(overrides))
@@ -164,10 +169,37 @@ class Runner:
                 f"{self.params_path}: [scheme] kernel: {kernel} cannot be used for forces (its "
                 "gradient vanishes inside the support); choose e.g. cubic_spline"
             )
-        self.restart, self.progress = restart, progress
+        self.restart, self.progress = restart, progress if self.root else False
         self._ics = None if restart else read_ics(self.params)
-        self.output = check_output(self.params, restart, overwrite)
+        self.output = self._collective(lambda: check_output(self.params, restart, overwrite))
         self.stop_signal: int | None = None
+
+    def _collective(self, f):
+        """``f()`` on rank 0 only (it writes), its result or its error on every rank."""
+        if self.comm is None:
+            return f()
+        outcome = None
+        if self.root:
+            try:
+                outcome = (True, f())
+            except (RunError, P.ParameterError) as exc:
+                outcome = (False, exc)
+        ok, value = self.comm.bcast(outcome, root=0)
+        if not ok:
+            raise value
+        return value
+
+    def _decomposed(self, sim):
+        """``sim`` itself, or its decomposition over ``comm``."""
+        if self.comm is None:
+            return sim
+        from ..mpi import Simulation as Decomposed
+
+        return Decomposed.from_serial(sim, self.comm)
+
+    def _view(self, sim):
+        """What the snapshot and restart writers take (collective under MPI)."""
+        return sim if self.comm is None else sim.serial_view()
 
     # ----------------------------------------------------------------------------------------
     def _start(self):
@@ -194,10 +226,11 @@ class Runner:
                 )
             self.params["scheme"] = used["scheme"]
             driver["restart_file"] = path.name
-            return sim, driver
-        sim = build_simulation(self.params, self._ics)
-        with atomic_path(self.output / "used_parameters.toml") as tmp:
-            tmp.write_text(P.to_toml(self.params))
+            return self._decomposed(sim), driver
+        sim = self._decomposed(build_simulation(self.params, self._ics))
+        if self.root:
+            with atomic_path(self.output / "used_parameters.toml") as tmp:
+                tmp.write_text(P.to_toml(self.params))
         d = sim._core.last_diagnostics()
         driver = {
             "snapshot_index": 0,
@@ -215,7 +248,7 @@ class Runner:
 
     def run(self) -> RunResult:
         """Run to ``[run] t_end`` (or until SIGINT / SIGTERM)."""
-        log = Log(self.output / "run.log", echo=None)
+        log = Log(self.output / "run.log", echo=None) if self.root else _Quiet()
         old = {s: signal.signal(s, self._handle) for s in (signal.SIGINT, signal.SIGTERM)}
         try:
             return self._run(log)
@@ -235,31 +268,39 @@ class Runner:
         toml = P.to_toml(params)
         if not self.restart:
             driver["params"] = P.public(params)
-        stats = Statistics(self.output / "statistics.csv", rows=driver["stats_rows"])
+        if self.root:
+            stats = Statistics(self.output / "statistics.csv", rows=driver["stats_rows"])
+        else:
+            stats = _Quiet()
         wall0, cpu0 = _time.perf_counter() - driver["wall"], _time.process_time() - driver["cpu"]
         last_restart = _time.perf_counter()
         written = []
-        say = print
+        say = print if self.root else _Quiet()
+        echo = print if self.root else _Quiet()
         what = "restarted from " + driver["restart_file"] if self.restart else "started"
         log(
             f"sphkit {__version__} {what}: {self.params_path}, {sim.n} particles in {sim.dim}D, "
             f"kernel {sim.kernel}, t = {sim.time:.6g} -> {t_end:.6g}, output {self.output}",
         )
-        print(
-            f"sphkit {__version__}: {sim.n} particles in {sim.dim}D, {what}; output {self.output}"
+        ranks = f" on {self.comm.size} MPI ranks" if self.comm is not None else ""
+        echo(
+            f"sphkit {__version__}: {sim.n} particles in {sim.dim}D{ranks}, {what}; output "
+            f"{self.output}"
         )
 
         def snapshot(index: int) -> None:
             path = self.output / f"{basename}_{index:04d}.hdf5"
             units = params["units"]
-            write_snapshot(
-                path,
-                sim,
-                params=driver["params"],
-                params_toml=toml,
-                units=units,
-                precision=precision,
-            )
+            view = self._view(sim)
+            if self.root:
+                write_snapshot(
+                    path,
+                    view,
+                    params=driver["params"],
+                    params_toml=toml,
+                    units=units,
+                    precision=precision,
+                )
             written.append(path)
             log(f"snapshot {path.name} at t = {sim.time:.6g} (step {sim.steps})", echo=False)
             say(f"wrote {path.name} at t = {sim.time:.6g}")
@@ -270,10 +311,12 @@ class Runner:
             driver["wall"] = _time.perf_counter() - wall0
             driver["cpu"] = _time.process_time() - cpu0
             path = self.output / RESTART_DIR / f"restart_{sim.steps:010d}.h5"
-            write_restart(path, sim, driver)
-            keep = params["restart"]["keep"]
-            for old in sorted((self.output / RESTART_DIR).glob("restart_*.h5"))[:-keep]:
-                old.unlink()
+            view = self._view(sim)
+            if self.root:
+                write_restart(path, view, driver)
+                keep = params["restart"]["keep"]
+                for old in sorted((self.output / RESTART_DIR).glob("restart_*.h5"))[:-keep]:
+                    old.unlink()
             log(f"restart file {path.name} at t = {sim.time:.6g} (step {sim.steps})", echo=False)
             return path
 
@@ -288,7 +331,7 @@ class Runner:
         taken = 0
         with progress_bar(sim.time, t_end, enabled=self.progress) as bar:
             say = bar.write
-            while sim.time < t_end and self.stop_signal is None:
+            while sim.time < t_end and not self._stopping():
                 target = times[index] if index < len(times) else t_end
                 t_before, updates_before = sim.time, sim.updates
                 sim._core.advance_to(target, 1)
@@ -305,11 +348,14 @@ class Runner:
                     snapshot(index)
                     index += 1
                     driver["snapshot_index"] = index
-                if _time.perf_counter() - last_restart >= interval:
+                if self._agreed(_time.perf_counter() - last_restart >= interval):
                     restart_file()
                     last_restart = _time.perf_counter()
         path = restart_file()
         stats.close()
+        if self.comm is not None:
+            self.stop_signal = self.comm.bcast(self.stop_signal, root=0)
+            driver["cpu"] = self.comm.allreduce(driver["cpu"])
         if self.stop_signal is not None:
             name = signal.Signals(self.stop_signal).name
             message = (
@@ -317,12 +363,25 @@ class Runner:
                 f"{path}; continue with: sphkit run {self.params_path} --restart"
             )
             log(message, echo=False)
-            print(f"sphkit: {message}", file=sys.stderr)
+            if self.root:
+                print(f"sphkit: {message}", file=sys.stderr)
             return RunResult(sim, self.output, written, stopped_by=self.stop_signal)
         summary = self._summary(sim, driver)
         log(summary, echo=False)
-        print(summary)
+        echo(summary)
         return RunResult(sim, self.output, written, summary=summary)
+
+    def _stopping(self) -> bool:
+        """Whether a signal asks to stop (on any rank: all stop together)."""
+        return self._agreed(self.stop_signal is not None, any_rank=True)
+
+    def _agreed(self, flag: bool, any_rank: bool = False) -> bool:
+        """``flag`` as rank 0 sees it (``any_rank``: true on any rank), the same on all."""
+        if self.comm is None:
+            return flag
+        if any_rank:
+            return self.comm.allreduce(bool(flag), op=_lor())
+        return self.comm.bcast(bool(flag), root=0)
 
     def _summary(self, sim, driver) -> str:
         d = sim._core.last_diagnostics()
@@ -333,8 +392,52 @@ class Runner:
         cpu, wall = driver["cpu"], driver["wall"]
         per = cpu / updates * 1e6 if updates else float("nan")
         block = driver.get("block_updates", 0.0)
+        ranks = "" if self.comm is None else f" (all {self.comm.size} ranks)"
         return (
             f"done: t = {sim.time:.6g}, {sim.steps} steps, {updates} particle updates, "
-            f"wall {wall:.1f} s, CPU {cpu:.1f} s, {per:.2f} us CPU per particle update, "
+            f"wall {wall:.1f} s, CPU{ranks} {cpu:.1f} s, {per:.2f} us CPU per particle update, "
             f"energy error {err:+.2e}; block time steps would need ~{block:.3g} updates"
         )
+
+
+class _Quiet:
+    """Log, statistics and printing of the ranks other than 0: nothing."""
+
+    rows = 0
+
+    def __call__(self, *args, **kwargs) -> None:
+        pass
+
+    def append(self, row) -> None:
+        pass
+
+    def flush(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _lor():
+    from mpi4py import MPI
+
+    return MPI.LOR
+
+
+def mpi_world():
+    """MPI's world communicator when this process is one of several ranks (launched by
+    mpiexec), else None. mpi4py is imported only when a launcher's variables say so."""
+    launched = any(
+        k in os.environ for k in ("PMI_SIZE", "PMI_RANK", "OMPI_COMM_WORLD_SIZE", "PMIX_RANK")
+    )
+    if not launched and "mpi4py" not in sys.modules:
+        return None
+    try:
+        from mpi4py import MPI
+    except ImportError:
+        raise RunError(
+            "sphkit run was started by an MPI launcher but mpi4py is missing: pip install "
+            "'sphkit[mpi]'"
+        ) from None
+    world = MPI.COMM_WORLD
+    return world if world.size > 1 else None

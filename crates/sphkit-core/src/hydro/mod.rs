@@ -145,6 +145,10 @@ pub struct HydroOptions {
     pub individual: bool,
     /// Longest step of individual time steps (default infinite: the time to the next output).
     pub dt_max: f64,
+    /// Sum every particle's neighbours in the order of their ids (the caller's order), and the
+    /// energy criterion's mean u exactly: results independent of the tree, bit for bit those of
+    /// a decomposed run (`sphkit.mpi`) on any number of ranks.
+    pub ordered_sums: bool,
 }
 
 impl Default for HydroOptions {
@@ -171,6 +175,7 @@ impl Default for HydroOptions {
             corrector_iterations: 0,
             individual: false,
             dt_max: f64::INFINITY,
+            ordered_sums: false,
         }
     }
 }

@@ -104,8 +104,10 @@ impl<const D: usize> Simulation<D> {
         let hopts = HRhoOptions { eta: self.opts.eta, tol: self.opts.h_tol, max_iter: 100 };
         let pressure_energy = self.opts.formulation == Formulation::PressureEnergy;
         let u_smoothed = pressure_energy.then_some(u);
+        // neighbour sums in id order where asked (the bits of a decomposed run)
+        let order = self.opts.ordered_sums.then_some(&self.id[..]);
         let dens = density_loop::<K, D>(
-            &self.tree, &self.mass, vel, u_smoothed, &self.h, &hopts, active, None,
+            &self.tree, &self.mass, vel, u_smoothed, &self.h, &hopts, active, order,
         );
         let count = dens.iter().filter(|d| !d.converged).count();
         if count > 0 {
@@ -168,6 +170,7 @@ impl<const D: usize> Simulation<D> {
         let node_reach = self.tree.node_max(&support_h);
         self.timing.integrate += t.elapsed().as_secs_f64();
         let t = Instant::now();
+        let order = self.opts.ordered_sums.then_some(&self.id[..]);
         let input = ForceInput {
             mass: &self.mass,
             vel,
@@ -181,7 +184,7 @@ impl<const D: usize> Simulation<D> {
             alpha: &alpha_eff,
         };
         let forces =
-            force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach, active, limiter, None);
+            force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach, active, limiter, order);
         set_computed(&mut self.acc, active, |i| forces[i].acc);
         set_computed(&mut self.dudt, active, |i| forces[i].dudt);
         set_computed(&mut self.v_sig, active, |i| forces[i].v_sig);

@@ -46,6 +46,46 @@ pub fn particle_timestep<const D: usize>(o: &HydroOptions, p: &StepInput<D>, u_f
     courant.min(force).min(energy)
 }
 
+/// Fixed-point bits below the largest value's leading bit in [`exact_sum`].
+pub const SUM_BITS: i32 = 52;
+
+// sum_i floor(x_i 2^(B - e)) 2^(e - B), e the binary exponent of max |x_i| (frexp)
+/// A sum that does not depend on the order of its terms nor on how they are split: each term
+/// rounded down to a multiple of `2^(e - SUM_BITS)` and the integers added exactly; the same
+/// bits as `sphkit.mpi.reduce.exact_sum` over any number of ranks.
+pub fn exact_sum(x: &[f64]) -> f64 {
+    let top = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if top == 0.0 || !top.is_finite() {
+        return x.iter().sum();
+    }
+    let e = frexp_exponent(top);
+    let scale = pow2(SUM_BITS - e);
+    let total: i128 = x.iter().map(|&v| (v * scale).floor() as i64 as i128).sum();
+    total as f64 * pow2(e - SUM_BITS)
+}
+
+/// The exponent e of `x = m 2^e`, `0.5 <= |m| < 1` (C's frexp), for finite nonzero x.
+fn frexp_exponent(x: f64) -> i32 {
+    let bits = x.abs().to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i32;
+    if biased == 0 {
+        // subnormal: scale into the normal range first
+        return frexp_exponent(x * pow2(64)) - 64;
+    }
+    biased - 1022
+}
+
+/// 2^k, exactly, for the exponents of normal numbers.
+fn pow2(k: i32) -> f64 {
+    if k > 1023 {
+        return pow2(1023) * pow2(k - 1023);
+    }
+    if k < -1022 {
+        return pow2(-1022) * pow2(k + 1022);
+    }
+    f64::from_bits(((k + 1023) as u64) << 52)
+}
+
 /// The time bin of a step `dt` on the ladder `dt_max / 2^k`: the smallest k with
 /// `dt_max / 2^k <= dt` (at most [`MAX_BIN`]).
 #[inline]
@@ -80,6 +120,10 @@ impl<const D: usize> Simulation<D> {
 
     /// The energy criterion's floor: `energy_floor` times the mass-weighted mean u.
     pub(super) fn energy_floor(&self) -> f64 {
+        if self.opts.ordered_sums {
+            let mu: Vec<f64> = self.mass.iter().zip(&self.u).map(|(m, u)| m * u).collect();
+            return self.opts.energy_floor * (exact_sum(&mu) / exact_sum(&self.mass));
+        }
         let mass: f64 = self.mass.iter().sum();
         let u_mean = self.mass.iter().zip(&self.u).map(|(m, u)| m * u).sum::<f64>() / mass;
         self.opts.energy_floor * u_mean
@@ -131,6 +175,21 @@ mod tests {
             let step = 1.0 / 2f64.powi(b as i32);
             assert!(step <= dt && 2.0 * step > dt, "k = {k}: bin {b}");
         }
+    }
+
+    #[test]
+    fn exact_sums_do_not_depend_on_the_order() {
+        let x: Vec<f64> = (0..1000).map(|i| ((i * 7919) % 1000) as f64 * 1.37e-3 + 1e-9).collect();
+        let mut y = x.clone();
+        y.reverse();
+        y.rotate_left(333);
+        assert_eq!(exact_sum(&x).to_bits(), exact_sum(&y).to_bits());
+        let plain: f64 = x.iter().sum();
+        assert!((exact_sum(&x) - plain).abs() < 1e-12 * plain);
+        assert_eq!(frexp_exponent(1.0), 1);
+        assert_eq!(frexp_exponent(0.75), 0);
+        assert_eq!(frexp_exponent(1e-310), -1029);
+        assert_eq!(exact_sum(&[0.0, 0.0]), 0.0);
     }
 
     #[test]
