@@ -80,3 +80,68 @@ def test_a_rank_that_raises_ends_the_job(tmp_path):
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert done.returncode != 0
     assert "unknown case" in done.stderr + done.stdout
+
+
+PARAMS = """
+[initial_conditions]
+problem = "sedov"
+dim = 3
+n = 12
+
+[scheme]
+kernel = "cubic_spline"
+ordered_sums = true
+
+[run]
+t_end = 0.002
+output_dir = "{out}"
+
+[snapshots]
+interval = 0.001
+basename = "sedov"
+"""
+
+
+def sphkit_run(params: Path, ranks: int | None) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "sphkit", "run", str(params), "--quiet"]
+    if ranks is not None:
+        cmd = [MPIEXEC, "-n", str(ranks), *cmd]
+    env = dict(os.environ, RAYON_NUM_THREADS="1")
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+
+
+def datasets(path: Path) -> dict:
+    import h5py
+
+    out = {}
+    with h5py.File(path) as f:
+        f.visititems(
+            lambda n, o: out.__setitem__(n, o[()]) if isinstance(o, h5py.Dataset) else None
+        )
+    return out
+
+
+def test_sphkit_run_on_2_ranks_writes_the_serial_snapshots(tmp_path):
+    runs = {}
+    for ranks in (None, 2):
+        out = tmp_path / f"out_{ranks}"
+        params = tmp_path / f"sedov_{ranks}.toml"
+        params.write_text(PARAMS.format(out=out))
+        done = sphkit_run(params, ranks)
+        assert done.returncode == 0, done.stderr[-3000:]
+        runs[ranks] = out
+    for snap in ("sedov_0001.hdf5", "sedov_0002.hdf5"):
+        a, b = datasets(runs[None] / snap), datasets(runs[2] / snap)
+        assert sorted(a) == sorted(b)
+        differ = [k for k in a if a[k].tobytes() != b[k].tobytes()]
+        assert differ == [], f"{snap}: {differ}"
+    # the restart file of the decomposed run continues serially
+    assert sorted((runs[2] / "restart").glob("restart_*.h5"))
+
+
+def test_a_bad_parameter_file_fails_on_every_rank_without_hanging(tmp_path):
+    params = tmp_path / "bad.toml"
+    params.write_text(PARAMS.format(out="/proc/no-such-place"))
+    done = sphkit_run(params, 2)
+    assert done.returncode != 0
+    assert "error" in done.stderr

@@ -86,7 +86,8 @@ fn domain_density<'py>(
     Ok(r)
 }
 
-/// The force pass: `acc` (flat), `dudt`, `v_sig`, `dalpha` of the owned particles.
+/// The force pass: `acc` (flat), `dudt`, `v_sig`, `dalpha`, `pressure`, `sound` of the owned
+/// particles.
 #[pyfunction]
 #[pyo3(signature = (dim, kernel, opts, boxsize, fields))]
 fn domain_forces<'py>(
@@ -103,21 +104,22 @@ fn domain_forces<'py>(
         omega: f64, energy: f64, correction: f64, alpha: f64, div_v: f64, curl_v: f64);
     let smoothed: Vec<Smoothed> =
         energy.iter().zip(correction).map(|(&e, &c)| Smoothed { energy: e, correction: c }).collect();
-    let (acc, dudt, v_sig, dalpha) = run(py, || {
+    let out = run(py, || {
         with_dim!(dim, D => {
             let d = Domain { pos: as_points::<D>(pos)?, mass, id, owned, boxsize: boxsize_array(&boxsize)? };
             let f = ForceFields {
                 vel: as_points::<D>(vel)?, u, h, rho, omega, smoothed: &smoothed, alpha, div_v, curl_v,
             };
             let out = domain::force_pass::<D>(kernel, &o, &d, &f)?;
-            Ok((flat(out.acc), out.dudt, out.v_sig, out.dalpha))
+            Ok((flat(out.acc), [out.dudt, out.v_sig, out.dalpha, out.pressure, out.sound]))
         })
     })?;
+    let (acc, scalars) = out;
     let r = PyDict::new(py);
     r.set_item("acc", acc.into_pyarray(py))?;
-    r.set_item("dudt", dudt.into_pyarray(py))?;
-    r.set_item("v_sig", v_sig.into_pyarray(py))?;
-    r.set_item("dalpha", dalpha.into_pyarray(py))?;
+    for (name, v) in ["dudt", "v_sig", "dalpha", "pressure", "sound"].into_iter().zip(scalars) {
+        r.set_item(name, v.into_pyarray(py))?;
+    }
     Ok(r)
 }
 

@@ -50,6 +50,8 @@ CORE_FIELDS = {
     "smoothed_energy": "energy",
     "smoothed_correction": "correction",
     "neighbours": "neighbours",
+    "pressure": "pressure",
+    "sound": "sound",
 }
 
 
@@ -128,7 +130,7 @@ class Simulation:
             "h": h.copy(),
             "alpha": np.full(n, self._alpha0()),
             **{k: zero.copy() for k in ("dudt", "dalpha", "div_v", "curl_v", "rho", "omega")},
-            **{k: zero.copy() for k in ("energy", "correction", "v_sig")},
+            **{k: zero.copy() for k in ("energy", "correction", "v_sig", "pressure", "sound")},
             "neighbours": np.zeros(n, np.uint32),
         }
         self.f = exchange.subset(every, np.flatnonzero(mine))
@@ -196,12 +198,6 @@ class Simulation:
         every = {k: v[order] for k, v in every.items()}
         st = {core: every[ours] for core, ours in CORE_FIELDS.items()}
         st["id"] = every["id"].astype(np.uint32)
-        st["pressure"] = pressure(self.scheme, every)
-        gamma = self.scheme["gamma"]
-        if self.scheme["formulation"] == "pressure_energy":
-            st["sound"] = np.sqrt(gamma * st["pressure"] / every["rho"])
-        else:
-            st["sound"] = np.sqrt(gamma * (gamma - 1.0) * every["u"])
         log = self._log
         st.update(
             time=self.time,
@@ -327,7 +323,7 @@ class Simulation:
         local = self._local_from(f_pred, halo, names)
         out = _core.domain_forces(self.dim, self.kernel, self._opts, self.boxsize, local)
         f["acc"] = out["acc"][: n_own * self.dim].reshape(n_own, self.dim).copy()
-        for k in ("dudt", "v_sig", "dalpha"):
+        for k in ("dudt", "v_sig", "dalpha", "pressure", "sound"):
             f[k] = out[k][:n_own].copy()
 
     def _local_from(self, fields, halo, names) -> dict:
@@ -471,16 +467,8 @@ class Simulation:
         order = np.argsort(every["id"], kind="stable")
         out = {k: v[order] for k, v in every.items()}
         out["pos"] = out["pos"] + self.origin
-        out["P"] = pressure(self.scheme, out)
+        out["P"], out["cs"] = out.pop("pressure"), out.pop("sound")
         return out
-
-
-def pressure(scheme: dict, f: dict) -> np.ndarray:
-    """Pressures from the fields (as the force loop computes them)."""
-    gamma = scheme["gamma"]
-    if scheme["formulation"] == "pressure_energy":
-        return (gamma - 1.0) * f["energy"]
-    return (gamma - 1.0) * f["rho"] * f["u"]
 
 
 def cost_histogram(comm, bins, cost) -> np.ndarray:

@@ -330,7 +330,7 @@ class Runner:
             driver["snapshot_index"] = index
         taken = 0
         with progress_bar(sim.time, t_end, enabled=self.progress) as bar:
-            say = bar.write
+            say = bar.write if self.root else _Quiet()
             while sim.time < t_end and not self._stopping():
                 target = times[index] if index < len(times) else t_end
                 t_before, updates_before = sim.time, sim.updates

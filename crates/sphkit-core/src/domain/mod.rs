@@ -72,6 +72,10 @@ pub struct ForcePass<const D: usize> {
     pub v_sig: Vec<f64>,
     /// d alpha / dt of the Morris & Monaghan switch (else zero).
     pub dalpha: Vec<f64>,
+    /// Pressures the forces used.
+    pub pressure: Vec<f64>,
+    /// Sound speeds the forces used.
+    pub sound: Vec<f64>,
 }
 
 /// What the force pass needs of every particle (owned and halo), in the domain's order.
@@ -227,6 +231,8 @@ pub fn force_pass<const D: usize>(
                 0.0
             }
         }),
+        pressure: put_back(&perm, |t| pressure[t]),
+        sound: put_back(&perm, |t| sound[t]),
     })
 }
 
