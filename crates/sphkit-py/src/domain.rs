@@ -70,7 +70,10 @@ fn domain_density<'py>(
         })
     })?;
     let r = PyDict::new(py);
-    r.set_item("energy", out.smoothed.iter().map(|s| s.energy).collect::<Vec<f64>>().into_pyarray(py))?;
+    r.set_item(
+        "energy",
+        out.smoothed.iter().map(|s| s.energy).collect::<Vec<f64>>().into_pyarray(py),
+    )?;
     r.set_item(
         "correction",
         out.smoothed.iter().map(|s| s.correction).collect::<Vec<f64>>().into_pyarray(py),
@@ -102,8 +105,11 @@ fn domain_forces<'py>(
     let o = options(opts)?;
     arrays!(fields; pos: f64, mass: f64, id: u32, owned: bool, vel: f64, u: f64, h: f64, rho: f64,
         omega: f64, energy: f64, correction: f64, alpha: f64, div_v: f64, curl_v: f64);
-    let smoothed: Vec<Smoothed> =
-        energy.iter().zip(correction).map(|(&e, &c)| Smoothed { energy: e, correction: c }).collect();
+    let smoothed: Vec<Smoothed> = energy
+        .iter()
+        .zip(correction)
+        .map(|(&e, &c)| Smoothed { energy: e, correction: c })
+        .collect();
     let out = run(py, || {
         with_dim!(dim, D => {
             let d = Domain { pos: as_points::<D>(pos)?, mass, id, owned, boxsize: boxsize_array(&boxsize)? };
@@ -185,8 +191,9 @@ fn domain_timesteps<'py>(
 ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
     let o = options(opts)?;
     arrays!(fields; h: f64, v_sig: f64, acc: f64, u: f64, dudt: f64);
-    let dt = run(py, || {
-        with_dim!(dim, D => Ok(domain::timesteps::<D>(&o, h, v_sig, as_points::<D>(acc)?, u, dudt, u_floor)))
-    })?;
+    let dt = run(
+        py,
+        || with_dim!(dim, D => Ok(domain::timesteps::<D>(&o, h, v_sig, as_points::<D>(acc)?, u, dudt, u_floor))),
+    )?;
     Ok(dt.into_pyarray(py))
 }

@@ -11,6 +11,9 @@ criterion) is exact (:mod:`.reduce`): so a particle's bits do not depend on the 
 
 from __future__ import annotations
 
+import time as _time
+from contextlib import contextmanager
+
 import numpy as np
 from mpi4py import MPI
 
@@ -30,6 +33,10 @@ from .reduce import exact_sum
 #: Halo reach of the density loop, in units of the largest support of a rank's particles
 #: (the loop searches 1.12 supports; a particle whose h grows further makes the halo grow).
 DENSITY_MARGIN = 1.3
+
+#: Wall-clock seconds of this rank, by part of the step: exchanges (halo, migration, the
+#: decomposition's reductions), the two passes, and the rest (kicks, drift, time step).
+TIMERS = ("exchange", "density", "force", "step")
 
 #: The serial core's state arrays (``sphkit.Simulation._core.state()``) and the fields here.
 CORE_FIELDS = {
@@ -114,8 +121,10 @@ class Simulation:
         self.time, self.steps, self.updates = 0.0, 0, 0
         self._edges = None
         self._log = []
-        #: Particles this rank received from others: by migration, and as halo copies.
-        self.migrated, self.halo_copies = 0, 0
+        #: Particles this rank received from others: by migration, and as halo copies (of the
+        #: force pass; ``halo_density``: of the density pass, repeats included).
+        self.migrated, self.halo_copies, self.halo_density = 0, 0, 0
+        self.timing = dict.fromkeys(TIMERS, 0.0)
         lo, length = self._key_box(pos - self.origin)
         self._key_lo, self._key_length = lo, length
         mine = self._destinations(pos - self.origin, np.ones(n, np.int64)) == self.comm.rank
@@ -173,7 +182,8 @@ class Simulation:
             }
             for i in range(len(st["log_time"]))
         ]
-        self.migrated, self.halo_copies = 0, 0
+        self.migrated, self.halo_copies, self.halo_density = 0, 0, 0
+        self.timing = dict.fromkeys(TIMERS, 0.0)
         self._edges = None
         self._key_lo, self._key_length = self._key_box(every["pos"])
         cost = np.maximum(every["neighbours"].astype(np.int64), 1)
@@ -289,14 +299,17 @@ class Simulation:
         while True:
             boxes, reach = self._boxes(margin)
             names = ("pos", "mass", "id", "vel", "u")
-            halo = exchange.halo(
-                comm, {k: f_pred[k] for k in names}, boxes, reach, boxsize=self.boxsize
-            )
+            with self._clock("exchange"):
+                halo = exchange.halo(
+                    comm, {k: f_pred[k] for k in names}, boxes, reach, boxsize=self.boxsize
+                )
+            self.halo_density += len(halo["mass"])
             local = self._local_from(f_pred, halo, names)
             local["h"] = np.concatenate([f["h"], np.ones(len(halo["mass"]))])
             local["alpha"] = np.concatenate([f["alpha"], np.zeros(len(halo["mass"]))])
             local["div_v"] = np.concatenate([f["div_v"], np.zeros(len(halo["mass"]))])
-            d = _core.domain_density(self.dim, self.kernel, self._opts, self.boxsize, local, dt)
+            with self._clock("density"):
+                d = _core.domain_density(self.dim, self.kernel, self._opts, self.boxsize, local, dt)
             searched = float(d["searched"][:n_own].max()) if n_own else 0.0
             short = comm.allreduce(searched > margin, op=MPI.LOR)
             if not short:
@@ -311,17 +324,19 @@ class Simulation:
         names = ("pos", "mass", "id", "vel", "u", "h", "rho", "omega", "energy", "correction")
         names = names + ("alpha", "div_v", "curl_v")
         f_pred = dict(f, vel=vel, u=u)
-        halo = exchange.halo(
-            comm,
-            {k: f_pred[k] for k in names},
-            boxes,
-            reach,
-            own_reach=f_pred["h"],
-            boxsize=self.boxsize,
-        )
+        with self._clock("exchange"):
+            halo = exchange.halo(
+                comm,
+                {k: f_pred[k] for k in names},
+                boxes,
+                reach,
+                own_reach=f_pred["h"],
+                boxsize=self.boxsize,
+            )
         self.halo_copies += len(halo["mass"])
         local = self._local_from(f_pred, halo, names)
-        out = _core.domain_forces(self.dim, self.kernel, self._opts, self.boxsize, local)
+        with self._clock("force"):
+            out = _core.domain_forces(self.dim, self.kernel, self._opts, self.boxsize, local)
         f["acc"] = out["acc"][: n_own * self.dim].reshape(n_own, self.dim).copy()
         for k in ("dudt", "v_sig", "dalpha", "pressure", "sound"):
             f[k] = out[k][:n_own].copy()
@@ -372,8 +387,20 @@ class Simulation:
             raise RuntimeError(f"time step {dt} too small at t = {self.time}")
         return dt
 
+    @contextmanager
+    def _clock(self, name: str):
+        t0 = _time.perf_counter()
+        try:
+            yield
+        finally:
+            self.timing[name] += _time.perf_counter() - t0
+
     def step(self, dt_max: float = np.inf) -> None:
         """One kick-drift-kick step of length ``min(dt, dt_max)`` (the serial step)."""
+        with self._clock("step"):
+            self._step(dt_max)
+
+    def _step(self, dt_max: float) -> None:
         dt = min(self.dt, float(dt_max))
         half = 0.5 * dt
         self._kick(half)
@@ -389,9 +416,10 @@ class Simulation:
         cost = np.maximum(f["neighbours"].astype(np.int64), 1)
         if self.boxsize is None:
             self._key_lo, self._key_length = self._key_box_global()
-        dest = self._destinations(f["pos"], cost)
-        self.migrated += int(np.count_nonzero(dest != self.comm.rank))
-        self.f = f = exchange.migrate(self.comm, f, dest)
+        with self._clock("exchange"):
+            dest = self._destinations(f["pos"], cost)
+            self.migrated += int(np.count_nonzero(dest != self.comm.rank))
+            self.f = f = exchange.migrate(self.comm, f, dest)
         vel_pred = f["vel"] + half * f["acc"]
         u_pred = f["u"] + half * f["dudt"]
         self._evaluate(vel_pred, u_pred, dt)
@@ -473,8 +501,8 @@ class Simulation:
 
 def cost_histogram(comm, bins, cost) -> np.ndarray:
     """The global cost per key bin: each rank's, summed as integers."""
-    local = np.zeros(2**decompose.HIST_BITS, dtype=np.int64)
-    np.add.at(local, bins, cost)
+    # float64 sums of integers below 2^53 are exact
+    local = np.bincount(bins, weights=cost, minlength=2**decompose.HIST_BITS).astype(np.int64)
     return _allreduce(comm, local, MPI.SUM)
 
 

@@ -44,7 +44,7 @@ struct Buffers<const D: usize> {
     cache: Vec<(f64, f64)>,
     js: Vec<u32>,
     scratch: Scratch,
-    ordered: Vec<(u32, f64, u32)>,
+    ordered: Vec<u64>,
 }
 
 /// Density, smoothing length, Omega, div v and |curl v| of every particle (tree order), the
@@ -100,8 +100,9 @@ pub fn density_loop<K: Kernel, const D: usize>(
                 let mut searched = radius;
                 if let Some(keys) = order {
                     b.ordered.clear();
-                    b.ordered.extend(near.iter().map(|&(d2, j)| (keys[j as usize], d2.sqrt(), j)));
-                    sorted_into(&mut b.ordered, mass, &mut b.cache, &mut b.js);
+                    b.ordered.extend(near.iter().map(|&(_, j)| pack(keys, j as usize)));
+                    let r = |j: usize| metric.dist2(x, &pts[j]).sqrt();
+                    sorted_into(&mut b.ordered, r, mass, &mut b.cache, &mut b.js);
                 } else {
                     for &(d2, j) in near {
                         b.cache.push((d2.sqrt(), mass[j as usize]));
@@ -112,7 +113,7 @@ pub fn density_loop<K: Kernel, const D: usize>(
                     Ok(solution) => solution,
                     Err(h_out) if order.is_some() => {
                         let keys = order.unwrap_or_default();
-                        let (s, r) = solve_h_ordered::<K, D>(tree, i, mass, keys, h_out, opts, b);
+                        let (s, r) = solve_h_ordered::<K, D, _>(metric, tree, i, mass, keys, h_out, opts, b);
                         searched = r;
                         s
                     }
@@ -146,26 +147,38 @@ pub fn density_loop<K: Kernel, const D: usize>(
     out
 }
 
-/// `ordered` sorted by key into the cache `(r_j, m_j)` and the neighbour list.
+/// Neighbour j as one integer that sorts by its key: `key << 32 | j`.
+#[inline(always)]
+fn pack(keys: &[u32], j: usize) -> u64 {
+    (keys[j] as u64) << 32 | j as u64
+}
+
+/// The packed neighbours sorted by key into the cache `(r_j, m_j)` (distances `r(j)`) and the
+/// neighbour list.
+#[inline(always)]
 fn sorted_into(
-    ordered: &mut [(u32, f64, u32)],
+    ordered: &mut [u64],
+    r: impl Fn(usize) -> f64,
     mass: &[f64],
     cache: &mut Vec<(f64, f64)>,
     js: &mut Vec<u32>,
 ) {
-    ordered.sort_unstable_by_key(|e| e.0);
+    ordered.sort_unstable();
     cache.clear();
     js.clear();
-    for &(_, r, j) in ordered.iter() {
-        cache.push((r, mass[j as usize]));
-        js.push(j);
+    for &p in ordered.iter() {
+        let j = (p & 0xffff_ffff) as usize;
+        cache.push((r(j), mass[j]));
+        js.push(j as u32);
     }
 }
 
 /// The h-rho iteration of particle i past its cache, with the neighbours in key order: searches
 /// of growing radius (1.25 supports of the last iterate) until h converges inside one; returns
 /// the solution (its neighbours left in `b.js`) and the last radius searched.
-fn solve_h_ordered<K: Kernel, const D: usize>(
+#[allow(clippy::too_many_arguments)]
+fn solve_h_ordered<K: Kernel, const D: usize, M: Metric<D>>(
+    metric: M,
     tree: &KdTree<D>,
     i: usize,
     mass: &[f64],
@@ -180,8 +193,10 @@ fn solve_h_ordered<K: Kernel, const D: usize>(
         radius = 1.25 * K::SUPPORT * h;
         b.ordered.clear();
         let ordered = &mut b.ordered;
-        tree.for_each_pair(i, radius, &mut b.stack, |p| ordered.push((keys[p.j], p.r, p.j as u32)));
-        sorted_into(&mut b.ordered, mass, &mut b.cache, &mut b.js);
+        tree.for_each_pair(i, radius, &mut b.stack, |p| ordered.push(pack(keys, p.j)));
+        let pts = tree.points();
+        let r = |j: usize| metric.dist2(&pts[i], &pts[j]).sqrt();
+        sorted_into(&mut b.ordered, r, mass, &mut b.cache, &mut b.js);
         match iterate_cached::<K, D>(&b.cache, radius, mass[i], h, opts) {
             Ok(solution) => return (solution, radius),
             Err(next) => h = next,

@@ -170,7 +170,7 @@ pub fn force_loop<K: Kernel, const D: usize>(
     };
     with_metric!(tree, metric => {
         slices.into_par_iter().enumerate().for_each_init(
-            || (NearScan::default(), Vec::<(u32, u32, f64)>::new()),
+            || (NearScan::default(), Vec::<u64>::new()),
             |(near, pairs), (li, outs)| with_avx2(#[inline(always)] || {
                 let leaf = tree.first_leaf() + li;
                 let nd = tree.nodes()[leaf];
@@ -204,15 +204,18 @@ pub fn force_loop<K: Kernel, const D: usize>(
                             }
                         }),
                         Some(keys) => {
+                            // (key, tree position) packed in one integer: sorting those is
+                            // cheaper than sorting records; r^2 is recomputed (the same bits)
                             pairs.clear();
                             tree.near_pairs(metric, x, hi, node_reach, near, |j, r2| {
                                 if inside(j, r2) {
-                                    pairs.push((keys[j], j as u32, r2));
+                                    pairs.push((keys[j] as u64) << 32 | j as u64);
                                 }
                             });
-                            pairs.sort_unstable_by_key(|e| e.0);
-                            for &(_, j, r2) in pairs.iter() {
-                                visit(j as usize, r2);
+                            pairs.sort_unstable();
+                            for &p in pairs.iter() {
+                                let j = (p & 0xffff_ffff) as usize;
+                                visit(j, metric.dist2(x, &pts[j]));
                             }
                         }
                     }
