@@ -27,7 +27,11 @@ def alltoall(comm, outgoing: list[dict], template: dict) -> dict:
 
 def migrate(comm, fields: dict, dest: np.ndarray) -> dict:
     """Particles to the ranks ``dest``: each rank keeps its own and receives the others'."""
-    out = [subset(fields, np.flatnonzero(dest == r)) for r in range(comm.size)]
+    if comm.size == 1:
+        return fields
+    order = np.argsort(dest, kind="stable")
+    bounds = np.searchsorted(dest[order], np.arange(comm.size + 1))
+    out = [subset(fields, order[bounds[r] : bounds[r + 1]]) for r in range(comm.size)]
     return alltoall(comm, out, fields)
 
 
@@ -44,16 +48,37 @@ def box_gap2(pos: np.ndarray, lo: np.ndarray, hi: np.ndarray, boxsize) -> np.nda
     return (g * g).sum(axis=1)
 
 
+def box_box_gap2(a, b, boxsize) -> float:
+    """Squared distance between the boxes ``a`` and ``b`` (periodic: nearest images)."""
+    (alo, ahi), (blo, bhi) = a, b
+    g = np.maximum(np.maximum(blo - ahi, alo - bhi), 0.0)
+    if boxsize is not None:
+        length = np.asarray(boxsize)
+        for shift in (length, -length):
+            g = np.minimum(g, np.maximum(np.maximum(blo + shift - ahi, alo - bhi - shift), 0.0))
+    return float((g * g).sum())
+
+
 def halo(comm, fields: dict, boxes: list, reach: np.ndarray, own_reach=None, boxsize=None) -> dict:
     """The halo of this rank: every other rank's particles within ``reach[r]`` of this rank's
     box ``boxes[r] = (lo, hi)`` (or, with ``own_reach``, within their own reach of it).
-    Particles may go to several ranks; none is sent to its own."""
+    Particles may go to several ranks; none is sent to its own. Only ranks whose boxes come
+    within reach of this rank's box are tested particle by particle (the others are far)."""
+    empty = subset(fields, slice(0, 0))
+    if comm.size == 1:
+        return empty
     out = []
     pos = fields["pos"]
+    mine = boxes[comm.rank]
+    own_max = float(own_reach.max()) if own_reach is not None and len(own_reach) else 0.0
     for r in range(comm.size):
         lo, hi = boxes[r]
         if r == comm.rank or not np.all(lo <= hi) or len(pos) == 0:
-            out.append(subset(fields, slice(0, 0)))
+            out.append(empty)
+            continue
+        far = max(reach[r], own_max)
+        if box_box_gap2(mine, boxes[r], boxsize) >= far * far:
+            out.append(empty)
             continue
         limit = np.full(len(pos), reach[r])
         if own_reach is not None:

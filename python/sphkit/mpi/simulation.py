@@ -271,6 +271,8 @@ class Simulation:
 
     def _destinations(self, pos, cost) -> np.ndarray:
         """The rank of each particle: its key's bin in the (re-)split of the global cost."""
+        if self.comm.size == 1:
+            return np.zeros(len(pos), dtype=np.int64)
         keys = decompose.morton_keys(pos, self._key_lo, self._key_length)
         bins = decompose.prefix(keys, self.dim)
         hist = cost_histogram(self.comm, bins, cost)

@@ -117,13 +117,18 @@ fn take<T: Copy + Send + Sync>(v: &[T], perm: &[usize]) -> Vec<T> {
     perm.par_iter().map(|&p| v[p]).collect()
 }
 
-/// `out[perm[t]] = f(t)`: tree order back to the domain's order.
-fn put_back<T: Copy>(perm: &[usize], f: impl Fn(usize) -> T) -> Vec<T> {
+/// The inverse of a permutation: `inverse[perm[t]] = t`.
+fn invert(perm: &[usize]) -> Vec<usize> {
     let mut inverse = vec![0usize; perm.len()];
     for (t, &p) in perm.iter().enumerate() {
         inverse[p] = t;
     }
-    inverse.into_iter().map(f).collect()
+    inverse
+}
+
+/// `out[k] = f(inverse[k])`: tree order back to the domain's order.
+fn put_back<T: Copy + Send>(inverse: &[usize], f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    inverse.par_iter().map(|&t| f(t)).collect()
 }
 
 /// The density loop of the owned particles: the h-rho iteration from `h_prev`, div v, curl v
@@ -169,6 +174,7 @@ pub fn density_pass<const D: usize>(
             }
         })
         .collect();
+    let perm = invert(&perm);
     Ok(DensityPass {
         h: put_back(&perm, |t| dens[t].h),
         rho: put_back(&perm, |t| dens[t].rho),
@@ -220,6 +226,7 @@ pub fn force_pass<const D: usize>(
         };
         force_loop::<K, D>(&tree, &input, opts, &node_reach, Some(&owned), None, Some(&id))
     });
+    let perm = invert(&perm);
     Ok(ForcePass {
         acc: put_back(&perm, |t| out[t].acc),
         dudt: put_back(&perm, |t| out[t].dudt),
