@@ -70,12 +70,24 @@ def main() -> None:
             sim = mpi.Simulation.from_serial(sim.serial_view(), sim.comm)
         sim.step()
     f = sim.fields()
+    # particles that crossed the periodic box's faces (moved by more than half a box length)
+    wrapped = 0
+    if ics["boxsize"] is not None:
+        jump = np.abs(f["pos"] - ics["pos"]) > 0.5 * np.asarray(ics["boxsize"])
+        wrapped = int(np.count_nonzero(jump.any(axis=1)))
     moved = [0, 0]
     if rank is not None and hasattr(sim, "comm"):
         moved = sim.comm.allreduce(np.array([sim.migrated, sim.halo_copies]))
     if rank == 0:
         d = sim.diagnostics()
-        np.savez(out, time=sim.time, total=d["total"], moved=moved, **{k: f[k] for k in FIELDS})
+        np.savez(
+            out,
+            time=sim.time,
+            total=d["total"],
+            moved=moved,
+            wrapped=wrapped,
+            **{k: f[k] for k in FIELDS},
+        )
 
 
 if __name__ == "__main__":

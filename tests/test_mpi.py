@@ -23,7 +23,7 @@ CASE = Path(__file__).with_name("mpi_case.py")
 FIELDS = ("pos", "vel", "acc", "mass", "u", "h", "rho", "alpha", "div_v", "dudt")
 #: Steps per case: enough for particles to cross rank boundaries (Sedov: the blast moves the
 #: central particles across the key ranges that meet at the centre; Sod: the tube's waves).
-STEPS = {"sedov": 12, "sedov_pe": 8, "sod": 12, "open": 10}
+STEPS = {"sedov": 20, "sedov_pe": 10, "sod": 20, "open": 20}
 
 
 def run(case: str, ranks: int | str, out: Path, *extra: str) -> dict:
@@ -50,6 +50,12 @@ def test_every_field_is_bitwise_equal_on_1_to_4_ranks(case, tmp_path):
     moved = {k: tuple(int(v) for v in runs[k]["moved"]) for k in (2, 3, 4)}
     print(f"{case}: (migrated, halo copies) summed over the steps and ranks: {moved}")
     assert all(halo > 0 for _, halo in moved.values())
+    if case in ("sod", "open"):
+        # particles crossed rank boundaries on every rank count
+        assert all(migrated > 0 for migrated, _ in moved.values()), moved
+    if case == "sod":
+        # ... and the periodic box's faces (the tube's second, mirrored discontinuity)
+        assert int(base["wrapped"]) > 0
     for k in (2, 3, 4, "serial"):
         for name in FIELDS:
             a, b = base[name], runs[k][name]
