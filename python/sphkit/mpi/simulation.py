@@ -416,8 +416,8 @@ class Simulation:
         )
         f["pos"] = pos.reshape(-1, self.dim)
         cost = np.maximum(f["neighbours"].astype(np.int64), 1)
-        if self.boxsize is None:
-            self._key_lo, self._key_length = self._key_box_global()
+        if self.boxsize is None and self.comm.size > 1:
+            self._update_key_box()
         with self._clock("exchange"):
             dest = self._destinations(f["pos"], cost)
             self.migrated += int(np.count_nonzero(dest != self.comm.rank))
@@ -431,6 +431,18 @@ class Simulation:
         self.updates += self.n
         self.dt = self._timestep()
         self._log.append(self._diagnostics())
+
+    def _update_key_box(self) -> None:
+        """Open boundaries: keep the keys' box while every particle stays inside it (so keys
+        and the split stay put); once one leaves, a new box and a new split."""
+        pos = self.f["pos"]
+        outside = bool(
+            len(pos)
+            and (np.any(pos < self._key_lo) or np.any(pos >= self._key_lo + self._key_length))
+        )
+        if self.comm.allreduce(outside, op=MPI.LOR):
+            self._key_lo, self._key_length = self._key_box_global()
+            self._edges = None
 
     def _key_box_global(self):
         pos = self.f["pos"]
