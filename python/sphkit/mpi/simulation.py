@@ -189,6 +189,7 @@ class Simulation:
         cost = np.maximum(every["neighbours"].astype(np.int64), 1)
         mine = self._destinations(every["pos"], cost) == comm.rank
         self.f = exchange.subset(every, np.flatnonzero(mine))
+        self._timestep()  # each particle's own step, for bin_histogram (dt comes from the state)
         return self
 
     def _check_scheme(self) -> None:
@@ -247,13 +248,23 @@ class Simulation:
         return self
 
     def bin_histogram(self) -> np.ndarray:
-        """Particles per time bin: one bin, global time steps."""
-        return np.array([self.n], dtype=np.int64)
+        """Particles per time bin if each took its own step (the serial core's
+        ``bin_histogram``: bin 0 the longest step, on the ladder of the global step), summed
+        over the ranks (collective)."""
+        dts = self._dts
+        lo = self.comm.allreduce(float(dts.min()) if len(dts) else np.inf, op=MPI.MIN)
+        hi = self.comm.allreduce(float(dts.max()) if len(dts) else 0.0, op=MPI.MAX)
+        levels = int(_time_bins(np.array([lo]), max(hi, lo))[0])
+        top = lo * 2.0**levels
+        bins = np.minimum(_time_bins(dts, top), levels)
+        local = np.bincount(bins, minlength=levels + 1).astype(np.int64)
+        return _allreduce(self.comm, local, MPI.SUM)
 
     def last_diagnostics(self):
         """``(time, mass, momentum, kinetic, internal)`` after the last step."""
         r = self._log[-1]
-        return r["time"], r["mass"], list(r["momentum"]), r["kinetic"], r["internal"]
+        momentum = [float(m) for m in r["momentum"]]
+        return r["time"], r["mass"], momentum, r["kinetic"], r["internal"]
 
     # -- set-up helpers ------------------------------------------------------------------
     def _alpha0(self) -> float:
@@ -384,6 +395,7 @@ class Simulation:
             "dudt": f["dudt"],
         }
         dts = _core.domain_timesteps(self.dim, self._opts, fields, self._energy_floor())
+        self._dts = dts
         dt = self.comm.allreduce(float(dts.min()) if len(dts) else np.inf, op=MPI.MIN)
         if not (np.isfinite(dt) and dt > 1e-300):
             raise RuntimeError(f"time step {dt} too small at t = {self.time}")
@@ -487,11 +499,11 @@ class Simulation:
         mom = np.zeros(3)
         mom[:d] = total[1 : 1 + d]
         return {
-            "time": self.time,
-            "mass": total[0],
+            "time": float(self.time),
+            "mass": float(total[0]),
             "momentum": mom,
-            "kinetic": total[1 + d],
-            "internal": total[2 + d],
+            "kinetic": float(total[1 + d]),
+            "internal": float(total[2 + d]),
         }
 
     def diagnostics(self) -> dict:
@@ -518,6 +530,18 @@ def cost_histogram(comm, bins, cost) -> np.ndarray:
     # float64 sums of integers below 2^53 are exact
     local = np.bincount(bins, weights=cost, minlength=2**decompose.HIST_BITS).astype(np.int64)
     return _allreduce(comm, local, MPI.SUM)
+
+
+def _time_bins(dt: np.ndarray, top: float, deepest: int = 56) -> np.ndarray:
+    """The serial core's ``time_bin``: the smallest k with ``top / 2^k <= dt``."""
+    k = np.zeros(len(dt), dtype=np.int64)
+    step = np.full(len(dt), float(top))
+    while True:
+        longer = (step > dt) & (k < deepest)
+        if not longer.any():
+            return k
+        step[longer] *= 0.5
+        k[longer] += 1
 
 
 def _allreduce(comm, x: np.ndarray, op) -> np.ndarray:
