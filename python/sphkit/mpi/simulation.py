@@ -19,14 +19,7 @@ from mpi4py import MPI
 
 from .. import _core
 from .._validate import as_boxsize, as_points, per_particle
-from ..kernels import check_kernel_name
-from ..sim.simulation import (
-    MORRIS_MONAGHAN_ALPHA_MIN,
-    SCHEME_DEFAULTS,
-    _core_options,
-    _option_value,
-    _origin,
-)
+from ..sim.simulation import SCHEME_DEFAULTS, _core_options, _origin, scheme_options
 from . import decompose, exchange
 from .reduce import exact_sum
 
@@ -87,14 +80,7 @@ class Simulation:
         self.comm = MPI.COMM_WORLD if comm is None else comm
         pos = as_points(pos, "pos")
         n, dim = pos.shape
-        unknown = set(scheme) - set(SCHEME_DEFAULTS)
-        if unknown:
-            raise ValueError(f"unknown scheme option(s) {sorted(unknown)}")
-        check_kernel_name(kernel)
-        options = {k: _option_value(k, v) for k, v in scheme.items()}
-        if options.get("switch") == "morris_monaghan":
-            options.setdefault("alpha_min", MORRIS_MONAGHAN_ALPHA_MIN)
-        self.scheme = {**SCHEME_DEFAULTS, **options}
+        options, self.scheme = scheme_options(kernel, scheme)
         if self.scheme["timesteps"] != "global":
             raise ValueError(
                 'timesteps: sphkit.mpi runs global time steps only (timesteps="global")'

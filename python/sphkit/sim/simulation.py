@@ -95,23 +95,9 @@ class Simulation:
     ):
         pos = as_points(pos, "pos")
         n, dim = pos.shape
-        unknown = set(scheme) - set(SCHEME_DEFAULTS)
-        if unknown:
-            raise ValueError(
-                f"unknown scheme option(s) {sorted(unknown)}; valid: {sorted(SCHEME_DEFAULTS)}"
-            )
-        check_kernel_name(kernel)
-        if kernel == "top_hat":
-            raise ValueError(
-                "kernel: top_hat cannot be used for forces: its gradient is zero inside the "
-                "support, so no pressure force acts; use e.g. cubic_spline"
-            )
         self.dim = dim
         self.kernel = kernel
-        options = {k: _option_value(k, v) for k, v in scheme.items()}
-        if options.get("switch") == "morris_monaghan":
-            options.setdefault("alpha_min", MORRIS_MONAGHAN_ALPHA_MIN)
-        self.scheme = {**SCHEME_DEFAULTS, **options}
+        options, self.scheme = scheme_options(kernel, scheme)
         options = _core_options(options)
         self.boxsize = as_boxsize(boxsize, dim)
         self.origin = _origin(origin, dim)
@@ -283,6 +269,26 @@ class Simulation:
     def updates(self) -> int:
         """Particle updates so far (particles times steps)."""
         return self._core.updates
+
+
+def scheme_options(kernel: str, scheme: dict) -> tuple[dict, dict]:
+    """The options given (checked, with the Morris & Monaghan floor filled in) and the whole
+    scheme (defaults included); errors name the unknown option or the unusable kernel."""
+    unknown = set(scheme) - set(SCHEME_DEFAULTS)
+    if unknown:
+        raise ValueError(
+            f"unknown scheme option(s) {sorted(unknown)}; valid: {sorted(SCHEME_DEFAULTS)}"
+        )
+    check_kernel_name(kernel)
+    if kernel == "top_hat":
+        raise ValueError(
+            "kernel: top_hat cannot be used for forces: its gradient is zero inside the "
+            "support, so no pressure force acts; use e.g. cubic_spline"
+        )
+    options = {k: _option_value(k, v) for k, v in scheme.items()}
+    if options.get("switch") == "morris_monaghan":
+        options.setdefault("alpha_min", MORRIS_MONAGHAN_ALPHA_MIN)
+    return options, {**SCHEME_DEFAULTS, **options}
 
 
 def _core_options(options: dict) -> dict:
