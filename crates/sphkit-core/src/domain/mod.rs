@@ -162,6 +162,9 @@ pub fn density_pass<const D: usize>(
             indices: failed.into_iter().take(10).collect(),
         });
     }
+    // the minimum image needs every support below half the box (as the serial step checks)
+    let h_new: Vec<f64> = dens.iter().map(|o| o.h).collect();
+    with_kernel!(kernel, K => crate::particles::check_support_in_box(&tree, &h_new, K::SUPPORT))?;
     let alpha_t = take(alpha, &perm);
     let old_t = take(old_div_v, &perm);
     let switched: Vec<f64> = (0..dens.len())
