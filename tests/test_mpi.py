@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import sphkit
+
 pytest.importorskip("mpi4py")
 MPIEXEC = shutil.which("mpiexec") or str(Path(sys.executable).with_name("mpiexec"))
 if not Path(MPIEXEC).exists():
@@ -151,3 +153,25 @@ def test_a_bad_parameter_file_fails_on_every_rank_without_hanging(tmp_path):
     done = sphkit_run(params, 2)
     assert done.returncode != 0
     assert "error" in done.stderr
+
+
+def test_bad_input_is_refused_before_any_work():
+    from sphkit import mpi
+
+    pos = np.random.default_rng(0).random((200, 3))
+    with pytest.raises(ValueError, match="timesteps"):
+        mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, timesteps="individual")
+    with pytest.raises(ValueError, match="corrector_iterations"):
+        mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, corrector_iterations=2)
+    with pytest.raises(ValueError, match="unknown scheme option"):
+        mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, courantt=0.2)
+    with pytest.raises(ValueError, match="pos"):
+        mpi.Simulation(pos + 1.0, mass=1 / 200, u=1.0, boxsize=1.0)
+    with pytest.raises(ValueError, match="vel"):
+        mpi.Simulation(pos, np.zeros((10, 3)), mass=1 / 200, u=1.0, boxsize=1.0)
+    # the periodic minimum image needs supports below half the box: refused, as serially
+    axis = (np.arange(6) + 0.5) / 6
+    lattice = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), -1).reshape(-1, 3)
+    for make in (sphkit.Simulation, mpi.Simulation):
+        with pytest.raises(ValueError, match="half its shortest side"):
+            make(lattice, mass=1 / 216, u=1.0, boxsize=1.0, eta=3.5)

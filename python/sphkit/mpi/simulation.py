@@ -19,7 +19,13 @@ from mpi4py import MPI
 
 from .. import _core
 from .._validate import as_boxsize, as_points, per_particle
-from ..sim.simulation import SCHEME_DEFAULTS, _core_options, _origin, scheme_options
+from ..sim.simulation import (
+    SCHEME_DEFAULTS,
+    _check_inside,
+    _core_options,
+    _origin,
+    scheme_options,
+)
 from . import decompose, exchange
 from .reduce import exact_sum
 
@@ -81,18 +87,17 @@ class Simulation:
         pos = as_points(pos, "pos")
         n, dim = pos.shape
         options, self.scheme = scheme_options(kernel, scheme)
-        if self.scheme["timesteps"] != "global":
-            raise ValueError(
-                'timesteps: sphkit.mpi runs global time steps only (timesteps="global")'
-            )
-        if self.scheme["corrector_iterations"]:
-            raise ValueError("corrector_iterations: not supported by sphkit.mpi yet (use 0)")
+        self._check_scheme()
         self._opts = _core_options(options)
         _core.check_scheme(self._opts)
         self.dim, self.kernel = dim, kernel
         self.boxsize = as_boxsize(boxsize, dim)
         self.origin = _origin(origin, dim)
         vel = np.zeros_like(pos) if vel is None else as_points(vel, "vel", dim=dim)
+        if vel.shape != pos.shape:
+            raise ValueError(f"vel: must have the shape of pos {pos.shape}, got {vel.shape}")
+        if self.boxsize is not None:
+            _check_inside(pos, self.origin, np.asarray(self.boxsize))
         mass = per_particle(mass, n, "mass")
         u = per_particle(u, n, "u", allow_zero=True)
         if h is None:
