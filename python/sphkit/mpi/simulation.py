@@ -112,12 +112,8 @@ class Simulation:
         self.time, self.steps, self.updates = 0.0, 0, 0
         self._edges = None
         self._log = []
-        #: Particles this rank received from others: by migration, and as halo copies (of the
-        #: force pass; ``halo_density``: of the density pass, repeats included).
-        self.migrated, self.halo_copies, self.halo_density = 0, 0, 0
-        self.timing = dict.fromkeys(TIMERS, 0.0)
-        lo, length = self._key_box(pos - self.origin)
-        self._key_lo, self._key_length = lo, length
+        self._reset_counters()
+        self._key_lo, self._key_length = self._key_box(pos - self.origin)
         mine = self._destinations(pos - self.origin, np.ones(n, np.int64)) == self.comm.rank
         zero = np.zeros(n)
         every = {
@@ -173,8 +169,7 @@ class Simulation:
             }
             for i in range(len(st["log_time"]))
         ]
-        self.migrated, self.halo_copies, self.halo_density = 0, 0, 0
-        self.timing = dict.fromkeys(TIMERS, 0.0)
+        self._reset_counters()
         self._edges = None
         self._key_lo, self._key_length = self._key_box(every["pos"])
         cost = np.maximum(every["neighbours"].astype(np.int64), 1)
@@ -182,6 +177,12 @@ class Simulation:
         self.f = exchange.subset(every, np.flatnonzero(mine))
         self._timestep()  # each particle's own step, for bin_histogram (dt comes from the state)
         return self
+
+    def _reset_counters(self) -> None:
+        #: Particles this rank received from others: by migration, and as halo copies (of the
+        #: force pass; ``halo_density``: of the density pass, repeats included).
+        self.migrated, self.halo_copies, self.halo_density = 0, 0, 0
+        self.timing = dict.fromkeys(TIMERS, 0.0)
 
     def _check_scheme(self) -> None:
         if self.scheme["timesteps"] != "global":
@@ -194,10 +195,7 @@ class Simulation:
     def state(self) -> dict:
         """The whole state in the serial core's layout (``sphkit.Simulation._core.state()``),
         gathered to every rank (collective): what restart files and snapshots hold."""
-        parts = self.comm.allgather(self.f)
-        every = exchange.concat(parts, self.f)
-        order = np.argsort(every["id"], kind="stable")
-        every = {k: v[order] for k, v in every.items()}
+        every = self._gathered()
         st = {core: every[ours] for core, ours in CORE_FIELDS.items()}
         st["id"] = every["id"].astype(np.uint32)
         log = self._log
@@ -222,6 +220,12 @@ class Simulation:
             blocks_running=False,
         )
         return st
+
+    def _gathered(self) -> dict:
+        """Every rank's particles on every rank, in the order of their ids (collective)."""
+        every = exchange.concat(self.comm.allgather(self.f), self.f)
+        order = np.argsort(every["id"], kind="stable")
+        return {k: v[order] for k, v in every.items()}
 
     def serial_view(self):
         """A serial :class:`sphkit.Simulation` holding this run's state bit for bit (gathered
@@ -267,9 +271,7 @@ class Simulation:
         half (open boundaries; keys outside are clipped to its faces)."""
         if self.boxsize is not None:
             return np.zeros(self.dim), np.asarray(self.boxsize, dtype=np.float64)
-        lo, hi = pos.min(axis=0), pos.max(axis=0)
-        pad = 0.5 * np.maximum(hi - lo, 1e-300)
-        return lo - pad, (hi - lo) + 2 * pad
+        return _padded(pos.min(axis=0), pos.max(axis=0))
 
     def _destinations(self, pos, cost) -> np.ndarray:
         """The rank of each particle: its key's bin in the (re-)split of the global cost."""
@@ -451,9 +453,7 @@ class Simulation:
         pos = self.f["pos"]
         lo = pos.min(axis=0) if len(pos) else np.full(self.dim, np.inf)
         hi = pos.max(axis=0) if len(pos) else np.full(self.dim, -np.inf)
-        lo, hi = _allreduce(self.comm, lo, MPI.MIN), _allreduce(self.comm, hi, MPI.MAX)
-        pad = 0.5 * np.maximum(hi - lo, 1e-300)
-        return lo - pad, (hi - lo) + 2 * pad
+        return _padded(_allreduce(self.comm, lo, MPI.MIN), _allreduce(self.comm, hi, MPI.MAX))
 
     def advance_to(self, t_end: float, max_steps: int = 10**9) -> int:
         """Advance to ``t_end`` as the serial ``advance_to`` does (no sliver of a last step)."""
@@ -507,10 +507,7 @@ class Simulation:
     def fields(self) -> dict:
         """Every particle's fields in the caller's order, gathered to every rank (``pos`` in
         the caller's frame)."""
-        parts = self.comm.allgather(self.f)
-        every = exchange.concat(parts, self.f)
-        order = np.argsort(every["id"], kind="stable")
-        out = {k: v[order] for k, v in every.items()}
+        out = self._gathered()
         out["pos"] = out["pos"] + self.origin
         out["P"], out["cs"] = out.pop("pressure"), out.pop("sound")
         return out
@@ -521,6 +518,12 @@ def cost_histogram(comm, bins, cost) -> np.ndarray:
     # float64 sums of integers below 2^53 are exact
     local = np.bincount(bins, weights=cost, minlength=2**decompose.HIST_BITS).astype(np.int64)
     return _allreduce(comm, local, MPI.SUM)
+
+
+def _padded(lo: np.ndarray, hi: np.ndarray):
+    """``(lo, length)`` of the extent ``[lo, hi]`` grown by half its size on each side."""
+    pad = 0.5 * np.maximum(hi - lo, 1e-300)
+    return lo - pad, (hi - lo) + 2 * pad
 
 
 def _time_bins(dt: np.ndarray, top: float, deepest: int = 56) -> np.ndarray:
