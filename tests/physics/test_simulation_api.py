@@ -356,3 +356,30 @@ def test_individual_timesteps_sedov_16():
     assert energy < 3e-3
     assert momentum < 1e-12
     assert abs(peaks[1] - peaks[0]) <= 0.011  # within one radial bin
+
+
+def test_individual_timesteps_sedov_32_energy():
+    """3D Sedov 32^3 to t = 0.1 with block steps, one segment: the hot particles sharing one
+    bin (``hot_bin_factor``) keep the energy error below 1.5e-4 (measured 7.9e-5; without
+    them -5.2e-4; the global step -9.6e-5 with 14.4 M updates) in under 4.5 M updates
+    (measured 3.5 M), momentum to round-off, the density peak within 1 % of the shock."""
+    sim = sphkit.problems.sedov(dim=3, n=32, timesteps="individual")
+    e0 = sim.diagnostics()["total"][0]
+    sim.run(0.1, progress=False)
+    d = sim.diagnostics()
+    energy = abs(d["total"][-1] / e0 - 1)
+    f = sim.fields()
+    momentum = np.abs(d["momentum"][-1]).max() / np.sum(f["mass"] * np.sqrt((f["vel"] ** 2).sum(1)))
+    from sphkit.plot import sedov_peak_radius
+
+    peak = sedov_peak_radius(f)
+    shock = sphkit.exact.sedov_shock_radius(0.1)
+    print(
+        f"\nSedov 32^3 to t = 0.1, individual: {sim.updates} updates, energy error "
+        f"{energy:.2e}, momentum {momentum:.1e}, peak {peak:.4f} vs shock {shock:.4f} "
+        f"({peak / shock - 1:+.2%})"
+    )
+    assert energy < 1.5e-4
+    assert sim.updates < 4.5e6
+    assert momentum < 1e-12
+    assert abs(peak / shock - 1) < 0.01

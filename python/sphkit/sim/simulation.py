@@ -37,6 +37,7 @@ SCHEME_DEFAULTS = {
     "corrector_iterations": 0,  # at most this many re-evaluations per step (0 = off)
     "timesteps": "global",  # "global": one step for all; "individual": block steps (bins)
     "dt_max": float("inf"),  # longest individual step (inf: up to the next output time)
+    "hot_bin_factor": 0.3,  # individual steps: u > this * mean u share one bin (0 = off)
     "ordered_sums": False,  # neighbour sums in id order: bitwise sphkit.mpi's on any ranks
 }
 

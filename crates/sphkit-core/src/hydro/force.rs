@@ -61,7 +61,9 @@ impl<const D: usize> Default for ForceOut<D> {
 /// pairs that exchange forces (`r < max(h_i, h_j)`), so that it needs no tree walk of its own
 /// and no particle that feels a force sleeps through it: each active particle finds the
 /// deepest bin among its neighbours (Saitoh & Makino 2009) and asks each neighbour for a bin
-/// no shallower than its own minus `spread` (Durier & Dalla Vecchia 2012).
+/// no shallower than its own minus `spread` (Durier & Dalla Vecchia 2012). The `hot`
+/// particles share one bin: a pair of two hot particles is left to the scheduler, and a hot
+/// particle is asked for its neighbour's own bin (no spread).
 pub struct BinLimiter<'a> {
     /// Every particle's current time bin.
     pub bins: &'a [u8],
@@ -70,6 +72,8 @@ pub struct BinLimiter<'a> {
     pub need: &'a [AtomicU8],
     /// Bins between neighbours at most (2: steps at most 4 times apart).
     pub spread: u8,
+    /// The particles that share one bin (None: none).
+    pub hot: Option<&'a [bool]>,
 }
 
 impl BinLimiter<'_> {
@@ -77,9 +81,13 @@ impl BinLimiter<'_> {
     /// below j's bin cannot change j's next bin (which is at least one less than its current
     /// one), so only the others are written.
     #[inline(always)]
-    fn visit(&self, i: usize, j: usize, deepest: &mut u8) {
+    pub fn visit(&self, i: usize, j: usize, deepest: &mut u8) {
+        let (hot_i, hot_j) = self.hot.map_or((false, false), |h| (h[i], h[j]));
+        if hot_i && hot_j {
+            return;
+        }
         *deepest = (*deepest).max(self.bins[j]);
-        let ask = self.bins[i].saturating_sub(self.spread);
+        let ask = if hot_j { self.bins[i] } else { self.bins[i].saturating_sub(self.spread) };
         if ask >= self.bins[j] && self.need[j].load(Ordering::Relaxed) < ask {
             self.need[j].fetch_max(ask, Ordering::Relaxed);
         }

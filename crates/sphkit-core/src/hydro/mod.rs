@@ -145,6 +145,10 @@ pub struct HydroOptions {
     pub individual: bool,
     /// Longest step of individual time steps (default infinite: the time to the next output).
     pub dt_max: f64,
+    /// Individual time steps: the particles with `u > hot_bin_factor * u_mean` share one time
+    /// bin, the deepest that any of them or their neighbours needs (default 0.3; 0 turns it
+    /// off, leaving them the limiter's factor 4 between neighbours).
+    pub hot_bin_factor: f64,
     /// Sum every particle's neighbours in the order of their ids (the caller's order), and the
     /// energy criterion's mean u exactly: results independent of the tree, bit for bit those of
     /// a decomposed run (`sphkit.mpi`) on any number of ranks.
@@ -175,6 +179,7 @@ impl Default for HydroOptions {
             corrector_iterations: 0,
             individual: false,
             dt_max: f64::INFINITY,
+            hot_bin_factor: 0.3,
             ordered_sums: false,
         }
     }
@@ -206,6 +211,7 @@ impl HydroOptions {
             ("alpha_max", self.alpha_max),
             ("beta", self.beta),
             ("alpha_u", self.alpha_u),
+            ("hot_bin_factor", self.hot_bin_factor),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(SphError::invalid(name, format!("must be finite and >= 0, got {v}")));

@@ -11,6 +11,14 @@
 //! particle's own: `k_i >= max_j k_j - 2`) and the Durier & Dalla Vecchia (2012, MNRAS 419, 465)
 //! wake-up of inactive neighbours whose step is too long (their step is cut short and the first
 //! half kick corrected for the shorter step), then the first half kick of the new step.
+//!
+//! Hot particles (`u > hot_bin_factor * u_mean` at the segment's start) share one bin, the
+//! deepest that any of them needs or that their other neighbours have. Where two neighbours
+//! take steps of different lengths, each side integrates their exchange of energy with its own
+//! step, and the two halves no longer cancel: on the 3D Sedov blast the few hot particles,
+//! which hold most of the energy, then lose 1e-3 of the total to their faster neighbours'
+//! finer steps. Sharing one bin keeps their exchanges exact, as global steps do, and costs
+//! little, because hot gas is thin (few particles hold much of the energy).
 
 use super::evaluate::Span;
 use super::timestep::time_bin;
@@ -53,6 +61,9 @@ pub struct Blocks<const D: usize> {
     pub running: bool,
     /// `energy_floor` times the mean u at the segment's start (the energy criterion's floor).
     pub u_floor: f64,
+    /// `hot_bin_factor` times the mean u at the segment's start: hotter particles share one
+    /// bin (infinite: none).
+    pub u_hot: f64,
     /// Leaf volume of the tree at its last rebuild (refits are used while it stays below twice).
     pub tree_volume: f64,
 }
@@ -110,6 +121,9 @@ impl<const D: usize> Simulation<D> {
         let top = self.top_bin(length);
         let dts = self.particle_timesteps();
         self.blocks.u_floor = self.energy_floor();
+        let hot_factor = self.opts.hot_bin_factor;
+        self.blocks.u_hot =
+            if hot_factor > 0.0 { hot_factor * self.mean_u() } else { f64::INFINITY };
         self.blocks.tree_volume = self.tree.leaf_volume();
         let mut bins: Vec<u8> = dts.iter().map(|&dt| time_bin(dt, length).max(top)).collect();
         self.limit_bins(&mut bins)?;
@@ -134,49 +148,81 @@ impl<const D: usize> Simulation<D> {
         let support = self.kernel.support();
         let tree = &self.tree;
         let (h, fresh) = (&self.h, &*bins);
+        let hot = self.hot_particles();
+        let limiter = BinLimiter { bins: fresh, need: &need, spread: SPREAD, hot: hot.as_deref() };
         // every particle walks its own support: a pair within max(h_i, h_j) is seen from one side
         let deepest: Vec<u8> = (0..n)
             .into_par_iter()
             .map_init(Vec::new, |stack, i| {
                 let mut deepest = 0u8;
-                let ask = fresh[i].saturating_sub(SPREAD);
                 tree.for_each_pair(i, support * h[i], stack, |p| {
-                    deepest = deepest.max(fresh[p.j]);
-                    need[p.j].fetch_max(ask, Ordering::Relaxed);
+                    limiter.visit(i, p.j, &mut deepest);
                 });
                 deepest
             })
             .collect();
-        self.apply_limits(&vec![true; n], bins, &deepest, &need)
+        self.apply_limits(&vec![true; n], bins, &deepest, &need, hot.as_deref())
+    }
+
+    /// The particles that share one bin: `u > u_hot`, with u predicted to now (None: none).
+    fn hot_particles(&self) -> Option<Vec<bool>> {
+        let u_hot = self.blocks.u_hot;
+        if !u_hot.is_finite() {
+            return None;
+        }
+        Some(self.blocks.u_pred.par_iter().map(|&u| u > u_hot).collect())
     }
 
     /// The limiter on the new bins of the active particles: `k_i >= max_j k_j - 2` over their
     /// neighbours (`deepest`) and `k_i >= need_i`, the bins their neighbours ask for (Saitoh &
-    /// Makino 2009, Sec. 2); then no shallower than the bins synchronised now.
+    /// Makino 2009, Sec. 2), and no shallower than the bins synchronised now; a `hot` particle
+    /// no shallower than its deepest other neighbour, then all hot ones in the deepest bin of
+    /// any of them (the sleeping ones woken through `need`).
     fn apply_limits(
         &self,
         active: &[bool],
         bins: &mut [u8],
         deepest: &[u8],
         need: &[AtomicU8],
+        hot: Option<&[bool]>,
     ) -> Result<()> {
+        let is_hot = |i: usize| hot.map_or(false, |h| h[i]);
         for i in 0..self.pos.len() {
             if !active[i] {
                 continue;
             }
-            let mut k =
-                bins[i].max(deepest[i].saturating_sub(SPREAD)).max(need[i].load(Ordering::Relaxed));
-            // a step begins where its bin is synchronised: now a multiple of its length
-            while k < MAX_DEPTH && self.blocks.ti_now % ticks_of(k) != 0 {
-                k += 1;
+            let spread = if is_hot(i) { 0 } else { SPREAD };
+            let k =
+                bins[i].max(deepest[i].saturating_sub(spread)).max(need[i].load(Ordering::Relaxed));
+            bins[i] = self.synchronised_bin(k)?;
+        }
+        let Some(hot) = hot else { return Ok(()) };
+        let k_hot = (0..self.pos.len())
+            .filter(|&i| hot[i])
+            .map(|i| if active[i] { bins[i] } else { self.blocks.bin[i] })
+            .max();
+        let Some(k_hot) = k_hot else { return Ok(()) };
+        let k_hot = self.synchronised_bin(k_hot)?;
+        for i in (0..self.pos.len()).filter(|&i| hot[i]) {
+            if active[i] {
+                bins[i] = k_hot;
+            } else {
+                need[i].fetch_max(k_hot, Ordering::Relaxed);
             }
-            if k > MAX_DEPTH {
-                let dt = (self.blocks.t1 - self.blocks.t0) / 2f64.powi(k as i32);
-                return Err(SphError::TimestepTooSmall { dt, time: self.time });
-            }
-            bins[i] = k;
         }
         Ok(())
+    }
+
+    /// The shallowest bin from `k` down whose steps begin now (now a multiple of its length).
+    fn synchronised_bin(&self, mut k: u8) -> Result<u8> {
+        while k < MAX_DEPTH && self.blocks.ti_now % ticks_of(k) != 0 {
+            k += 1;
+        }
+        if k > MAX_DEPTH {
+            let dt = (self.blocks.t1 - self.blocks.t0) / 2f64.powi(k as i32);
+            return Err(SphError::TimestepTooSmall { dt, time: self.time });
+        }
+        Ok(k)
     }
 
     /// Cut short the steps of the sleeping particles that an active neighbour asks for a
@@ -251,7 +297,9 @@ impl<const D: usize> Simulation<D> {
         let active: Vec<bool> = self.blocks.ti_end.par_iter().map(|&e| e == ti_next).collect();
         let need: Vec<AtomicU8> = (0..self.pos.len()).map(|_| AtomicU8::new(0)).collect();
         let bins_now = self.blocks.bin.clone();
-        let limiter = BinLimiter { bins: &bins_now, need: &need, spread: SPREAD };
+        let hot = self.hot_particles();
+        let limiter =
+            BinLimiter { bins: &bins_now, need: &need, spread: SPREAD, hot: hot.as_deref() };
         // the predictions are read, not changed, by the loops: lend them out of the state
         let vel_pred = std::mem::take(&mut self.blocks.vel_pred);
         let u_pred = std::mem::take(&mut self.blocks.u_pred);
@@ -301,7 +349,7 @@ impl<const D: usize> Simulation<D> {
                 want.max(old.saturating_sub(1))
             })
             .collect();
-        self.apply_limits(&active, &mut bins, &deepest, &need)?;
+        self.apply_limits(&active, &mut bins, &deepest, &need, hot.as_deref())?;
         self.wake_up(&active, &need);
         self.begin_steps(&active, &bins)
     }

@@ -120,13 +120,17 @@ impl<const D: usize> Simulation<D> {
 
     /// The energy criterion's floor: `energy_floor` times the mass-weighted mean u.
     pub(super) fn energy_floor(&self) -> f64 {
+        self.opts.energy_floor * self.mean_u()
+    }
+
+    /// The mass-weighted mean u (an exact sum with `ordered_sums`).
+    pub(super) fn mean_u(&self) -> f64 {
         if self.opts.ordered_sums {
             let mu: Vec<f64> = self.mass.iter().zip(&self.u).map(|(m, u)| m * u).collect();
-            return self.opts.energy_floor * (exact_sum(&mu) / exact_sum(&self.mass));
+            return exact_sum(&mu) / exact_sum(&self.mass);
         }
         let mass: f64 = self.mass.iter().sum();
-        let u_mean = self.mass.iter().zip(&self.u).map(|(m, u)| m * u).sum::<f64>() / mass;
-        self.opts.energy_floor * u_mean
+        self.mass.iter().zip(&self.u).map(|(m, u)| m * u).sum::<f64>() / mass
     }
 
     /// Particles per time bin if each took its own step on the ladder below the largest step

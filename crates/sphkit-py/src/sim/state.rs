@@ -41,7 +41,10 @@ pub fn to_dict<'py, const D: usize>(py: Python<'py>, st: State<D>) -> PyResult<B
     d.set_item("blocks_bin", b.bin.into_pyarray(py))?;
     d.set_item("blocks_vel_pred", rows(py, b.vel_pred.into_iter().flatten().collect(), m, D)?)?;
     d.set_item("blocks_u_pred", b.u_pred.into_pyarray(py))?;
-    d.set_item("blocks_segment", vec![b.t0, b.t1, b.u_floor, b.tree_volume].into_pyarray(py))?;
+    d.set_item(
+        "blocks_segment",
+        vec![b.t0, b.t1, b.u_floor, b.tree_volume, b.u_hot].into_pyarray(py),
+    )?;
     d.set_item("blocks_ti_now", b.ti_now)?;
     d.set_item("blocks_running", b.running)?;
     Ok(d)
@@ -93,7 +96,11 @@ pub fn from_dict<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<State<D>> {
 }
 
 fn blocks<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Blocks<D>> {
-    let seg = fixed::<4>(d, "blocks_segment")?;
+    let seg = vector::<f64>(d, "blocks_segment")?;
+    // files written before hot_bin_factor have 4 entries: no hot particles until the next segment
+    if !(seg.len() == 4 || seg.len() == 5) {
+        return Err(PyValueError::new_err("state: blocks_segment needs 5 entries"));
+    }
     Ok(Blocks {
         ti_begin: vector(d, "blocks_ti_begin")?,
         ti_end: vector(d, "blocks_ti_end")?,
@@ -104,6 +111,7 @@ fn blocks<const D: usize>(d: &Bound<'_, PyDict>) -> PyResult<Blocks<D>> {
         t1: seg[1],
         u_floor: seg[2],
         tree_volume: seg[3],
+        u_hot: seg.get(4).copied().unwrap_or(f64::INFINITY),
         ti_now: item(d, "blocks_ti_now")?,
         running: item(d, "blocks_running")?,
     })
