@@ -331,7 +331,8 @@ def test_particle_timesteps_and_bins():
 def test_individual_timesteps_sedov_16():
     """3D Sedov 16^3 to t = 0.05: block steps need fewer particle updates than the global step,
     conserve momentum to round-off, put the density peak where the global step does, and keep
-    the energy error below 3e-3 (measured 1.1e-3 at t = 0.1; the global step: 9.5e-5)."""
+    the energy error below 2e-4 (measured 1.8e-5, 3.2x fewer updates; without the shared hot
+    bin, 1.1e-3 at t = 0.1; the global step: 9.5e-5)."""
     t_end = 0.05
     runs = {}
     for mode in ("global", "individual"):
@@ -353,7 +354,7 @@ def test_individual_timesteps_sedov_16():
         f"momentum {momentum:.1e}; peak {peaks[1]:.4f} (global {peaks[0]:.4f})"
     )
     assert b.updates < 0.6 * g.updates
-    assert energy < 3e-3
+    assert energy < 2e-4
     assert momentum < 1e-12
     assert abs(peaks[1] - peaks[0]) <= 0.011  # within one radial bin
 

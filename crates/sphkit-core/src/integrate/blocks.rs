@@ -186,7 +186,7 @@ impl<const D: usize> Simulation<D> {
         need: &[AtomicU8],
         hot: Option<&[bool]>,
     ) -> Result<()> {
-        let is_hot = |i: usize| hot.map_or(false, |h| h[i]);
+        let is_hot = |i: usize| hot.is_some_and(|h| h[i]);
         for i in 0..self.pos.len() {
             if !active[i] {
                 continue;
@@ -441,5 +441,75 @@ impl<const D: usize> Simulation<D> {
             internal += m * b.u_pred[i];
         }
         super::Diagnostics { time: self.time, mass, momentum, kinetic, internal }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::hydro::HydroOptions;
+    use crate::integrate::{InitialState, Simulation};
+    use crate::kernel::KernelKind;
+
+    /// A 2D blast: hot particles of different u around the centre of a cold lattice.
+    fn blast(hot_bin_factor: f64) -> Simulation<2> {
+        let n = 16;
+        let pos: Vec<[f64; 2]> = (0..n * n)
+            .map(|k| [((k % n) as f64 + 0.5) / n as f64, ((k / n) as f64 + 0.5) / n as f64])
+            .collect();
+        let vel = vec![[0.0; 2]; pos.len()];
+        let mass = vec![1.0 / (n * n) as f64; pos.len()];
+        let u: Vec<f64> = pos
+            .iter()
+            .map(|p| {
+                let r2 = (p[0] - 0.5).powi(2) + (p[1] - 0.5).powi(2);
+                if r2 < 0.02 {
+                    100.0 / (1.0 + 1e3 * r2)
+                } else {
+                    1e-4
+                }
+            })
+            .collect();
+        let init = InitialState {
+            pos: &pos,
+            vel: &vel,
+            mass: &mass,
+            u: &u,
+            h: None,
+            boxsize: Some([1.0; 2]),
+        };
+        let opts = HydroOptions { individual: true, hot_bin_factor, ..HydroOptions::default() };
+        Simulation::new(init, KernelKind::CubicSpline, opts).unwrap()
+    }
+
+    /// The bins of the hot particles after each of the first `substeps` sub-steps to t = 0.01.
+    fn hot_bins(sim: &mut Simulation<2>, substeps: usize) -> Vec<Vec<u8>> {
+        (0..substeps)
+            .map(|_| {
+                sim.advance_blocks(0.01, 1).unwrap();
+                let b = &sim.blocks;
+                (0..sim.pos.len()).filter(|&i| b.u_pred[i] > b.u_hot).map(|i| b.bin[i]).collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn hot_particles_share_one_bin() {
+        let mut sim = blast(0.3);
+        for bins in hot_bins(&mut sim, 40) {
+            assert!(bins.len() > 10, "{} hot particles", bins.len());
+            assert!(bins.iter().all(|&k| k == bins[0]), "hot bins {bins:?}");
+        }
+        // without the shared bin the same particles sit in different bins
+        let mut free = blast(0.0);
+        let u_hot = 0.3 * free.mean_u();
+        let mut differ = false;
+        for _ in 0..40 {
+            free.advance_blocks(0.01, 1).unwrap();
+            let b = &free.blocks;
+            let bins: Vec<u8> =
+                (0..free.pos.len()).filter(|&i| b.u_pred[i] > u_hot).map(|i| b.bin[i]).collect();
+            differ |= bins.iter().any(|&k| k != bins[0]);
+        }
+        assert!(differ, "the test needs hot particles in different bins without the option");
     }
 }
