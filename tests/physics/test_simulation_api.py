@@ -331,7 +331,7 @@ def test_particle_timesteps_and_bins():
 def test_individual_timesteps_sedov_16():
     """3D Sedov 16^3 to t = 0.05: block steps need fewer particle updates than the global step,
     conserve momentum to round-off, put the density peak where the global step does, and keep
-    the energy error below 2e-4 (measured 1.8e-5, 3.2x fewer updates; without the shared hot
+    the energy error below 2e-4 (measured 6.6e-5, 3.6x fewer updates; without the shared hot
     bin, 1.1e-3 at t = 0.1; the global step: 9.5e-5)."""
     t_end = 0.05
     runs = {}
@@ -361,9 +361,9 @@ def test_individual_timesteps_sedov_16():
 
 def test_individual_timesteps_sedov_32_energy():
     """3D Sedov 32^3 to t = 0.1 with block steps, one segment: the hot particles sharing one
-    bin (``hot_bin_factor``) keep the energy error below 1.5e-4 (measured 7.9e-5; without
-    them -5.2e-4; the global step -9.6e-5 with 14.4 M updates) in under 4.5 M updates
-    (measured 3.5 M), momentum to round-off, the density peak within 1 % of the shock."""
+    bin (``hot_bin_factor``) keep the energy error below 1e-4 (measured 1.6e-5; without them
+    -5.2e-4; the global step -9.6e-5 with 14.4 M updates) in under 3.5 M updates (measured
+    2.9 M), momentum to round-off, the density peak within 1 % of the shock."""
     sim = sphkit.problems.sedov(dim=3, n=32, timesteps="individual")
     e0 = sim.diagnostics()["total"][0]
     sim.run(0.1, progress=False)
@@ -380,7 +380,7 @@ def test_individual_timesteps_sedov_32_energy():
         f"{energy:.2e}, momentum {momentum:.1e}, peak {peak:.4f} vs shock {shock:.4f} "
         f"({peak / shock - 1:+.2%})"
     )
-    assert energy < 1.5e-4
-    assert sim.updates < 4.5e6
+    assert energy < 1e-4
+    assert sim.updates < 3.5e6
     assert momentum < 1e-12
     assert abs(peak / shock - 1) < 0.01

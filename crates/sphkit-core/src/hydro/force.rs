@@ -62,8 +62,7 @@ impl<const D: usize> Default for ForceOut<D> {
 /// and no particle that feels a force sleeps through it: each active particle finds the
 /// deepest bin among its neighbours (Saitoh & Makino 2009) and asks each neighbour for a bin
 /// no shallower than its own minus `spread` (Durier & Dalla Vecchia 2012). The `hot`
-/// particles share one bin: a pair of two hot particles is left to the scheduler, and a hot
-/// particle is asked for its neighbour's own bin (no spread).
+/// particles share one bin, so a pair of two hot particles is left to the scheduler.
 pub struct BinLimiter<'a> {
     /// Every particle's current time bin.
     pub bins: &'a [u8],
@@ -87,7 +86,7 @@ impl BinLimiter<'_> {
             return;
         }
         *deepest = (*deepest).max(self.bins[j]);
-        let ask = if hot_j { self.bins[i] } else { self.bins[i].saturating_sub(self.spread) };
+        let ask = self.bins[i].saturating_sub(self.spread);
         if ask >= self.bins[j] && self.need[j].load(Ordering::Relaxed) < ask {
             self.need[j].fetch_max(ask, Ordering::Relaxed);
         }

@@ -146,8 +146,8 @@ pub struct HydroOptions {
     /// Longest step of individual time steps (default infinite: the time to the next output).
     pub dt_max: f64,
     /// Individual time steps: the particles with `u > hot_bin_factor * u_mean` share one time
-    /// bin, the deepest that any of them or their neighbours needs (default 0.3; 0 turns it
-    /// off, leaving them the limiter's factor 4 between neighbours).
+    /// bin, the deepest that any of them needs (default 0.3; 0 turns it off, leaving them the
+    /// limiter's factor 4 between neighbours).
     pub hot_bin_factor: f64,
     /// Sum every particle's neighbours in the order of their ids (the caller's order), and the
     /// energy criterion's mean u exactly: results independent of the tree, bit for bit those of

@@ -12,13 +12,13 @@
 //! wake-up of inactive neighbours whose step is too long (their step is cut short and the first
 //! half kick corrected for the shorter step), then the first half kick of the new step.
 //!
-//! Hot particles (`u > hot_bin_factor * u_mean` at the segment's start) share one bin, the
-//! deepest that any of them needs or that their other neighbours have. Where two neighbours
-//! take steps of different lengths, each side integrates their exchange of energy with its own
-//! step, and the two halves no longer cancel: on the 3D Sedov blast the few hot particles,
-//! which hold most of the energy, then lose 1e-3 of the total to their faster neighbours'
-//! finer steps. Sharing one bin keeps their exchanges exact, as global steps do, and costs
-//! little, because hot gas is thin (few particles hold much of the energy).
+//! Hot particles (`u > hot_bin_factor * u_mean`, the mean at the segment's start) share one
+//! bin, the deepest that any of them needs; the limiter holds their other neighbours as usual.
+//! Where two neighbours take steps of different lengths, each side integrates their exchange
+//! of energy with its own step, and the two halves no longer cancel: on the 3D Sedov blast the
+//! few hot particles, which hold most of the energy, lost 5e-4 to 1.4e-3 of the total that way.
+//! In one bin their exchanges cancel as with global steps, at little cost, because hot gas is
+//! thin (few particles hold much of the energy).
 
 use super::evaluate::Span;
 use super::timestep::time_bin;
@@ -175,9 +175,8 @@ impl<const D: usize> Simulation<D> {
 
     /// The limiter on the new bins of the active particles: `k_i >= max_j k_j - 2` over their
     /// neighbours (`deepest`) and `k_i >= need_i`, the bins their neighbours ask for (Saitoh &
-    /// Makino 2009, Sec. 2), and no shallower than the bins synchronised now; a `hot` particle
-    /// no shallower than its deepest other neighbour, then all hot ones in the deepest bin of
-    /// any of them (the sleeping ones woken through `need`).
+    /// Makino 2009, Sec. 2), and no shallower than the bins synchronised now; then all `hot`
+    /// particles in the deepest bin of any of them (the sleeping ones woken through `need`).
     fn apply_limits(
         &self,
         active: &[bool],
@@ -186,20 +185,25 @@ impl<const D: usize> Simulation<D> {
         need: &[AtomicU8],
         hot: Option<&[bool]>,
     ) -> Result<()> {
-        let is_hot = |i: usize| hot.is_some_and(|h| h[i]);
         for i in 0..self.pos.len() {
             if !active[i] {
                 continue;
             }
-            let spread = if is_hot(i) { 0 } else { SPREAD };
             let k =
-                bins[i].max(deepest[i].saturating_sub(spread)).max(need[i].load(Ordering::Relaxed));
+                bins[i].max(deepest[i].saturating_sub(SPREAD)).max(need[i].load(Ordering::Relaxed));
             bins[i] = self.synchronised_bin(k)?;
         }
         let Some(hot) = hot else { return Ok(()) };
         let k_hot = (0..self.pos.len())
             .filter(|&i| hot[i])
-            .map(|i| if active[i] { bins[i] } else { self.blocks.bin[i] })
+            .map(|i| {
+                // a sleeping one: its bin, or the one a neighbour wakes it to
+                if active[i] {
+                    bins[i]
+                } else {
+                    self.blocks.bin[i].max(need[i].load(Ordering::Relaxed))
+                }
+            })
             .max();
         let Some(k_hot) = k_hot else { return Ok(()) };
         let k_hot = self.synchronised_bin(k_hot)?;
@@ -481,13 +485,18 @@ mod tests {
         Simulation::new(init, KernelKind::CubicSpline, opts).unwrap()
     }
 
-    /// The bins of the hot particles after each of the first `substeps` sub-steps to t = 0.01.
-    fn hot_bins(sim: &mut Simulation<2>, substeps: usize) -> Vec<Vec<u8>> {
+    /// The bins of the hot particles (`u > u_hot`) that begin a step, after each of the first
+    /// `substeps` sub-steps to t = 0.01 (a sleeping hot one woken keeps its bin until its step,
+    /// cut short, ends with the others').
+    fn hot_bins(sim: &mut Simulation<2>, u_hot: f64, substeps: usize) -> Vec<Vec<u8>> {
         (0..substeps)
             .map(|_| {
                 sim.advance_blocks(0.01, 1).unwrap();
                 let b = &sim.blocks;
-                (0..sim.pos.len()).filter(|&i| b.u_pred[i] > b.u_hot).map(|i| b.bin[i]).collect()
+                (0..sim.pos.len())
+                    .filter(|&i| b.u_pred[i] > u_hot && b.ti_begin[i] == b.ti_now)
+                    .map(|i| b.bin[i])
+                    .collect()
             })
             .collect()
     }
@@ -495,21 +504,16 @@ mod tests {
     #[test]
     fn hot_particles_share_one_bin() {
         let mut sim = blast(0.3);
-        for bins in hot_bins(&mut sim, 40) {
-            assert!(bins.len() > 10, "{} hot particles", bins.len());
+        let u_hot = 0.3 * sim.mean_u();
+        let mut shared = 0;
+        for bins in hot_bins(&mut sim, u_hot, 40) {
             assert!(bins.iter().all(|&k| k == bins[0]), "hot bins {bins:?}");
+            shared += (bins.len() > 10) as usize;
         }
+        assert!(shared > 5, "{shared} sub-steps with more than 10 hot particles");
         // without the shared bin the same particles sit in different bins
         let mut free = blast(0.0);
-        let u_hot = 0.3 * free.mean_u();
-        let mut differ = false;
-        for _ in 0..40 {
-            free.advance_blocks(0.01, 1).unwrap();
-            let b = &free.blocks;
-            let bins: Vec<u8> =
-                (0..free.pos.len()).filter(|&i| b.u_pred[i] > u_hot).map(|i| b.bin[i]).collect();
-            differ |= bins.iter().any(|&k| k != bins[0]);
-        }
+        let differ = hot_bins(&mut free, u_hot, 40).iter().any(|b| b.iter().any(|&k| k != b[0]));
         assert!(differ, "the test needs hot particles in different bins without the option");
     }
 }
