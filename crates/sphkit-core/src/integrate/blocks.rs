@@ -451,38 +451,21 @@ impl<const D: usize> Simulation<D> {
 #[cfg(test)]
 mod tests {
     use crate::hydro::HydroOptions;
-    use crate::integrate::{InitialState, Simulation};
-    use crate::kernel::KernelKind;
+    use crate::integrate::testing::lattice_2d;
+    use crate::integrate::Simulation;
 
     /// A 2D blast: hot particles of different u around the centre of a cold lattice.
     fn blast(hot_bin_factor: f64) -> Simulation<2> {
-        let n = 16;
-        let pos: Vec<[f64; 2]> = (0..n * n)
-            .map(|k| [((k % n) as f64 + 0.5) / n as f64, ((k / n) as f64 + 0.5) / n as f64])
-            .collect();
-        let vel = vec![[0.0; 2]; pos.len()];
-        let mass = vec![1.0 / (n * n) as f64; pos.len()];
-        let u: Vec<f64> = pos
-            .iter()
-            .map(|p| {
-                let r2 = (p[0] - 0.5).powi(2) + (p[1] - 0.5).powi(2);
-                if r2 < 0.02 {
-                    100.0 / (1.0 + 1e3 * r2)
-                } else {
-                    1e-4
-                }
-            })
-            .collect();
-        let init = InitialState {
-            pos: &pos,
-            vel: &vel,
-            mass: &mass,
-            u: &u,
-            h: None,
-            boxsize: Some([1.0; 2]),
+        let u = |_, p: [f64; 2]| {
+            let r2 = (p[0] - 0.5).powi(2) + (p[1] - 0.5).powi(2);
+            if r2 < 0.02 {
+                100.0 / (1.0 + 1e3 * r2)
+            } else {
+                1e-4
+            }
         };
         let opts = HydroOptions { individual: true, hot_bin_factor, ..HydroOptions::default() };
-        Simulation::new(init, KernelKind::CubicSpline, opts).unwrap()
+        lattice_2d(16, u, opts)
     }
 
     /// The bins of the hot particles (`u > u_hot`) that begin a step, after each of the first

@@ -26,6 +26,8 @@ pub mod diagnostics;
 mod evaluate;
 mod leapfrog;
 mod state;
+#[cfg(test)]
+mod testing;
 pub mod timestep;
 
 pub use diagnostics::{Diagnostics, Timing};

@@ -223,25 +223,10 @@ impl<const D: usize> Simulation<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::integrate::InitialState;
+    use crate::integrate::testing::lattice_2d;
 
     fn sedov_like() -> Simulation<2> {
-        let n = 12;
-        let pos: Vec<[f64; 2]> = (0..n * n)
-            .map(|k| [((k % n) as f64 + 0.5) / n as f64, ((k / n) as f64 + 0.5) / n as f64])
-            .collect();
-        let vel = vec![[0.0; 2]; pos.len()];
-        let mass = vec![1.0 / (n * n) as f64; pos.len()];
-        let u: Vec<f64> = (0..pos.len()).map(|k| if k == 78 { 50.0 } else { 1e-3 }).collect();
-        let init = InitialState {
-            pos: &pos,
-            vel: &vel,
-            mass: &mass,
-            u: &u,
-            h: None,
-            boxsize: Some([1.0; 2]),
-        };
-        Simulation::new(init, KernelKind::CubicSpline, HydroOptions::default()).unwrap()
+        lattice_2d(12, |k, _| if k == 78 { 50.0 } else { 1e-3 }, HydroOptions::default())
     }
 
     #[test]
