@@ -384,3 +384,46 @@ def test_individual_timesteps_sedov_32_energy():
     assert sim.updates < 3.5e6
     assert momentum < 1e-12
     assert abs(peak / shock - 1) < 0.01
+
+
+def test_total_energy_kicks_sedov_16_global():
+    """3D Sedov 16^3 to t = 0.05 with global steps and the energy criterion off: kicking the
+    total energy (``total_energy=True``) conserves it to round-off (measured 32^3 to t = 0.1:
+    1.3e-13, against -2.2e-3 for the internal-energy kicks of the same steps), with the same
+    density peak."""
+    runs = {}
+    for total in (False, True):
+        sim = sphkit.problems.sedov(dim=3, n=16, energy_factor=0.0, total_energy=total)
+        sim.run(0.05, progress=False)
+        tot = sim.diagnostics()["total"]
+        runs[total] = (sim, float(np.max(np.abs(tot / tot[0] - 1))))
+    from sphkit.plot import sedov_peak_radius
+
+    (internal, e_internal), (total, e_total) = runs[False], runs[True]
+    peaks = sedov_peak_radius(internal.fields()), sedov_peak_radius(total.fields())
+    print(
+        f"\nSedov 16^3 to t = 0.05, global, energy criterion off, {total.steps} steps: energy "
+        f"error {e_total:.1e} (internal-energy kicks {e_internal:.1e}); peak {peaks[1]:.4f} "
+        f"(internal {peaks[0]:.4f})"
+    )
+    assert e_total < 1e-11
+    assert e_internal > 1e-5  # the same steps without it: the test can tell them apart
+    assert abs(peaks[1] - peaks[0]) <= 0.011  # within one radial bin
+
+
+def test_total_energy_kicks_sod_1d():
+    """1D Sod n = 400 to t = 0.2: total-energy kicks keep L1(rho) within 2 % of the
+    internal-energy kicks' (measured n = 800: 0.002964 against 0.002971) and conserve the
+    energy to round-off (6.8e-15 against -4.5e-8)."""
+    l1, energy = {}, {}
+    for total in (False, True):
+        sim = sphkit.problems.sod(dim=1, n=400, total_energy=total)
+        sim.run(0.2, progress=False)
+        f, tot = sim.fields(), sim.diagnostics()["total"]
+        x = f["pos"][:, 0]
+        sel = np.abs(x) < 0.4
+        l1[total] = float(np.mean(np.abs(f["rho"][sel] - sphkit.exact.sod(x[sel], 0.2).rho)))
+        energy[total] = abs(tot[-1] / tot[0] - 1)
+    print(f"\n1D Sod n = 400: L1(rho) {l1[True]:.5f} (internal {l1[False]:.5f}), energy {energy}")
+    assert abs(l1[True] / l1[False] - 1) < 0.02
+    assert energy[True] < 1e-12

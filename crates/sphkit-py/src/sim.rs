@@ -77,6 +77,7 @@ pub(crate) fn options(d: Option<&Bound<'_, PyDict>>) -> PyResult<HydroOptions> {
             "individual" => o.individual = v.extract()?,
             "dt_max" => o.dt_max = v.extract()?,
             "hot_bin_factor" => o.hot_bin_factor = v.extract()?,
+            "total_energy" => o.total_energy = v.extract()?,
             "ordered_sums" => o.ordered_sums = v.extract()?,
             other => return Err(PyValueError::new_err(format!("unknown scheme option {other:?}"))),
         }

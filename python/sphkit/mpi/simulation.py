@@ -189,6 +189,8 @@ class Simulation:
             raise ValueError(
                 'timesteps: sphkit.mpi runs global time steps only (timesteps="global")'
             )
+        if self.scheme["total_energy"]:
+            raise ValueError("total_energy: not supported by sphkit.mpi yet (use false)")
         if self.scheme["corrector_iterations"]:
             raise ValueError("corrector_iterations: not supported by sphkit.mpi yet (use 0)")
 

@@ -38,6 +38,7 @@ SCHEME_DEFAULTS = {
     "timesteps": "global",  # "global": one step for all; "individual": block steps (bins)
     "dt_max": float("inf"),  # longest individual step (inf: up to the next output time)
     "hot_bin_factor": 0.3,  # individual steps: u > this * mean u share one bin (0 = off)
+    "total_energy": False,  # kick e = u + v^2/2 with de/dt: global steps conserve E exactly
     "ordered_sums": False,  # neighbour sums in id order: bitwise sphkit.mpi's on any ranks
 }
 

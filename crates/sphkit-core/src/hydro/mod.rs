@@ -149,6 +149,11 @@ pub struct HydroOptions {
     /// bin, the deepest that any of them needs (default 0.3; 0 turns it off, leaving them the
     /// limiter's factor 4 between neighbours).
     pub hot_bin_factor: f64,
+    /// Kick the total energy `e = u + v^2 / 2` with `de/dt = du/dt + v . a` (Monaghan 1997,
+    /// J. Comput. Phys. 136, 298) and set `u = e - v^2 / 2`, instead of kicking u with du/dt
+    /// (default false). The pair terms of `de/dt` cancel exactly, so with global steps the
+    /// total energy is conserved to round-off; u absorbs the leapfrog's kinetic-energy error.
+    pub total_energy: bool,
     /// Sum every particle's neighbours in the order of their ids (the caller's order), and the
     /// energy criterion's mean u exactly: results independent of the tree, bit for bit those of
     /// a decomposed run (`sphkit.mpi`) on any number of ranks.
@@ -180,6 +185,7 @@ impl Default for HydroOptions {
             individual: false,
             dt_max: f64::INFINITY,
             hot_bin_factor: 0.3,
+            total_energy: false,
             ordered_sums: false,
         }
     }

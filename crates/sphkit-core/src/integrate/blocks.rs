@@ -26,6 +26,7 @@ use super::Simulation;
 use crate::error::{Result, SphError};
 use crate::hydro::force::BinLimiter;
 use crate::hydro::viscosity::kicked_alpha;
+use super::leapfrog::{kick_particle, Rates};
 use crate::kernel::with_kernel;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -251,10 +252,8 @@ impl<const D: usize> Simulation<D> {
             let new = self.blocks.step_length(j);
             // v^{n+1/2} = v^n + a^n dt_new / 2: take back what the longer step kicked more
             let back = 0.5 * (old - new);
-            for a in 0..D {
-                self.vel[j][a] -= back * self.acc[j][a];
-            }
-            self.u[j] -= back * self.dudt[j];
+            let r = Rates { acc: &self.acc[j], dudt: self.dudt[j], dedt: self.dedt[j] };
+            kick_particle(&mut self.vel[j], &mut self.u[j], r, -back, self.opts.total_energy);
             self.alpha[j] = kicked_alpha(&self.opts, self.alpha[j], self.dalpha[j], -back);
         }
     }
@@ -273,10 +272,8 @@ impl<const D: usize> Simulation<D> {
             let half = 0.5 * b.step_length(i);
             b.vel_pred[i] = self.vel[i];
             b.u_pred[i] = self.u[i];
-            for a in 0..D {
-                self.vel[i][a] += half * self.acc[i][a];
-            }
-            self.u[i] += half * self.dudt[i];
+            let r = Rates { acc: &self.acc[i], dudt: self.dudt[i], dedt: self.dedt[i] };
+            kick_particle(&mut self.vel[i], &mut self.u[i], r, half, self.opts.total_energy);
             self.alpha[i] = kicked_alpha(&self.opts, self.alpha[i], self.dalpha[i], half);
         }
         self.dt = self.next_substep_length();
@@ -319,10 +316,8 @@ impl<const D: usize> Simulation<D> {
             }
             count += 1;
             let half = 0.5 * self.blocks.step_length(i);
-            for a in 0..D {
-                self.vel[i][a] += half * self.acc[i][a];
-            }
-            self.u[i] += half * self.dudt[i];
+            let r = Rates { acc: &self.acc[i], dudt: self.dudt[i], dedt: self.dedt[i] };
+            kick_particle(&mut self.vel[i], &mut self.u[i], r, half, self.opts.total_energy);
             self.alpha[i] = kicked_alpha(&self.opts, self.alpha[i], self.dalpha[i], half);
             self.blocks.vel_pred[i] = self.vel[i];
             self.blocks.u_pred[i] = self.u[i];

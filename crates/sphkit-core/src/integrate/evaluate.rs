@@ -40,6 +40,7 @@ impl<const D: usize> Simulation<D> {
         reorder(&mut self.alpha, &perm);
         reorder(&mut self.acc, &perm);
         reorder(&mut self.dudt, &perm);
+        reorder(&mut self.dedt, &perm);
         reorder(&mut self.dalpha, &perm);
         // the Cullen & Dehnen switch differences div v over a step
         reorder(&mut self.div_v, &perm);
@@ -187,6 +188,9 @@ impl<const D: usize> Simulation<D> {
             force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach, active, limiter, order);
         set_computed(&mut self.acc, active, |i| forces[i].acc);
         set_computed(&mut self.dudt, active, |i| forces[i].dudt);
+        set_computed(&mut self.dedt, active, |i| {
+            forces[i].dudt + (0..D).map(|a| vel[i][a] * forces[i].acc[a]).sum::<f64>()
+        });
         set_computed(&mut self.v_sig, active, |i| forces[i].v_sig);
         let (opts, alpha, div_v, sound, h) =
             (&self.opts, &self.alpha, &self.div_v, &self.sound, &self.h);

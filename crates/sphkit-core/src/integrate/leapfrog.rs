@@ -119,12 +119,12 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn kick(&mut self, half: f64) {
-        self.vel.par_iter_mut().zip(self.acc.par_iter()).for_each(|(v, a)| {
-            for k in 0..D {
-                v[k] += half * a[k];
-            }
+        let (acc, dudt, dedt) = (&self.acc, &self.dudt, &self.dedt);
+        let total = self.opts.total_energy;
+        self.vel.par_iter_mut().zip(self.u.par_iter_mut()).enumerate().for_each(|(i, (v, u))| {
+            let r = Rates { acc: &acc[i], dudt: dudt[i], dedt: dedt[i] };
+            kick_particle(v, u, r, half, total);
         });
-        self.u.par_iter_mut().zip(self.dudt.par_iter()).for_each(|(u, du)| *u += half * du);
         let opts = &self.opts;
         self.alpha
             .par_iter_mut()
@@ -144,5 +144,66 @@ impl<const D: usize> Simulation<D> {
                 (dv2.sqrt() / vmax).max(du)
             })
             .reduce(|| 0.0, f64::max)
+    }
+}
+
+/// A particle's rates for a kick: acceleration, du/dt and de/dt.
+pub(super) struct Rates<'a, const D: usize> {
+    pub acc: &'a [f64; D],
+    pub dudt: f64,
+    pub dedt: f64,
+}
+
+// v += dt a; u += dt du/dt, or with total_energy: e = u + v^2/2 += dt de/dt   (Monaghan 1997)
+/// One kick of a particle's v and u by `dt`.
+#[inline]
+pub(super) fn kick_particle<const D: usize>(
+    v: &mut [f64; D],
+    u: &mut f64,
+    r: Rates<'_, D>,
+    dt: f64,
+    total_energy: bool,
+) {
+    let v2_old: f64 = v.iter().map(|x| x * x).sum();
+    for k in 0..D {
+        v[k] += dt * r.acc[k];
+    }
+    if total_energy {
+        let v2: f64 = v.iter().map(|x| x * x).sum();
+        *u += dt * r.dedt - 0.5 * (v2 - v2_old);
+    } else {
+        *u += dt * r.dudt;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::hydro::HydroOptions;
+    use crate::integrate::testing::lattice_2d;
+
+    /// Largest relative change of the total energy over 30 global steps of a 2D blast (the
+    /// energy criterion off, so the steps are long for the shock).
+    fn energy_drift(total_energy: bool) -> f64 {
+        let u = |_, p: [f64; 2]| {
+            let r2 = (p[0] - 0.5).powi(2) + (p[1] - 0.5).powi(2);
+            1e-4 + 100.0 * (-r2 / 0.002).exp()
+        };
+        let opts = HydroOptions { energy_factor: 0.0, total_energy, ..HydroOptions::default() };
+        let mut sim = lattice_2d(16, u, opts);
+        for _ in 0..30 {
+            sim.step(f64::INFINITY).unwrap();
+        }
+        let e = |d: &crate::integrate::Diagnostics| d.kinetic + d.internal;
+        let e0 = e(&sim.log[0]);
+        sim.log.iter().map(|d| (e(d) - e0).abs() / e0).fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn total_energy_kicks_conserve_energy_to_round_off() {
+        let (total, internal) = (energy_drift(true), energy_drift(false));
+        assert!(total < 1e-12, "total-energy kicks: drift {total:.3e}");
+        eprintln!("energy drift: total-energy kicks {total:.3e}, internal {internal:.3e}");
+        // the internal-energy kicks of the same run lose energy in the shock
+        assert!(internal > 1e-6, "internal-energy kicks: drift {internal:.3e}");
     }
 }

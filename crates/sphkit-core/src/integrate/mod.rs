@@ -89,6 +89,8 @@ pub struct Simulation<const D: usize> {
     pub acc: Vec<[f64; D]>,
     /// du/dt.
     pub dudt: Vec<f64>,
+    /// Total energy rate `de/dt = du/dt + v . a`, v the velocity the forces were evaluated with.
+    pub dedt: Vec<f64>,
     dalpha: Vec<f64>,
     v_sig: Vec<f64>,
     /// Individual time steps: bins, step ends, predicted v and u.
@@ -183,6 +185,7 @@ impl<const D: usize> Simulation<D> {
             neighbours: vec![0; n],
             acc: vec![[0.0; D]; n],
             dudt: vec![0.0; n],
+            dedt: vec![0.0; n],
             dalpha: vec![0.0; n],
             v_sig: vec![0.0; n],
             blocks: blocks::Blocks::default(),

@@ -44,7 +44,7 @@ pub struct State<const D: usize> {
 
 impl<const D: usize> State<D> {
     /// Names of the per-particle scalar arrays, in the order of [`State::scalars`].
-    pub const SCALAR_FIELDS: [&'static str; 15] = [
+    pub const SCALAR_FIELDS: [&'static str; 16] = [
         "mass",
         "u",
         "h",
@@ -60,11 +60,13 @@ impl<const D: usize> State<D> {
         "v_sig",
         "smoothed_energy",
         "smoothed_correction",
+        "dedt",
     ];
 
     /// Fields of [`State::SCALAR_FIELDS`] that restart files written before them lack (they
-    /// are zero there: those files are density-energy runs, which do not use them).
-    pub const LATER_FIELDS: [&'static str; 2] = ["smoothed_energy", "smoothed_correction"];
+    /// are zero there: those files are density-energy runs with internal-energy kicks, which do
+    /// not use them).
+    pub const LATER_FIELDS: [&'static str; 3] = ["smoothed_energy", "smoothed_correction", "dedt"];
 }
 
 impl<const D: usize> Simulation<D> {
@@ -168,6 +170,7 @@ impl<const D: usize> Simulation<D> {
                     .map(|(energy, correction)| Smoothed { energy, correction })
                     .collect()
             },
+            dedt: next(),
             neighbours: state.neighbours,
             acc: state.acc,
             time: state.time,
@@ -216,6 +219,7 @@ impl<const D: usize> Simulation<D> {
         let mut fields: Vec<Vec<f64>> = plain.iter().map(|v| v.to_vec()).collect();
         fields.push(self.smoothed.iter().map(|s| s.energy).collect());
         fields.push(self.smoothed.iter().map(|s| s.correction).collect());
+        fields.push(self.dedt.clone());
         fields
     }
 }
