@@ -12,7 +12,7 @@ use crate::parallel::with_avx2;
 use crate::space::Metric;
 use crate::tree::{with_metric, KdTree, NearScan};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 
 /// Per-particle inputs of the force loop (tree order).
 pub struct ForceInput<'a, const D: usize> {
@@ -73,6 +73,8 @@ pub struct BinLimiter<'a> {
     pub spread: u8,
     /// The particles that share one bin (None: none).
     pub hot: Option<&'a [bool]>,
+    /// Set for the particles that are not hot but have a hot neighbour (with `hot`).
+    pub adjacent: Option<&'a [AtomicBool]>,
 }
 
 impl BinLimiter<'_> {
@@ -84,6 +86,11 @@ impl BinLimiter<'_> {
         let (hot_i, hot_j) = self.hot.map_or((false, false), |h| (h[i], h[j]));
         if hot_i && hot_j {
             return;
+        }
+        if hot_i != hot_j {
+            if let Some(adjacent) = self.adjacent {
+                adjacent[if hot_i { j } else { i }].store(true, Ordering::Relaxed);
+            }
         }
         *deepest = (*deepest).max(self.bins[j]);
         let ask = self.bins[i].saturating_sub(self.spread);

@@ -21,15 +21,15 @@
 //! thin (few particles hold much of the energy).
 
 use super::evaluate::Span;
+use super::leapfrog::{kick_particle, Rates};
 use super::timestep::time_bin;
 use super::Simulation;
 use crate::error::{Result, SphError};
 use crate::hydro::force::BinLimiter;
 use crate::hydro::viscosity::kicked_alpha;
-use super::leapfrog::{kick_particle, Rates};
 use crate::kernel::with_kernel;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 
 /// Ticks of a segment: bins 0 ..= [`MAX_DEPTH`].
 pub const TICKS: u64 = 1 << MAX_DEPTH;
@@ -80,6 +80,16 @@ impl<const D: usize> Blocks<D> {
     fn step_length(&self, i: usize) -> f64 {
         self.time_of(self.ti_end[i]) - self.time_of(self.ti_begin[i])
     }
+}
+
+/// `n` flags, all false.
+fn no_flags(n: usize) -> Vec<AtomicBool> {
+    (0..n).map(|_| AtomicBool::new(false)).collect()
+}
+
+/// The particles that share the hot bin: the hot ones and their neighbours.
+fn with_adjacent(hot: Vec<bool>, adjacent: &[AtomicBool]) -> Vec<bool> {
+    hot.into_iter().zip(adjacent).map(|(h, a)| h || a.load(Ordering::Relaxed)).collect()
 }
 
 fn ticks_of(bin: u8) -> u64 {
@@ -150,7 +160,14 @@ impl<const D: usize> Simulation<D> {
         let tree = &self.tree;
         let (h, fresh) = (&self.h, &*bins);
         let hot = self.hot_particles();
-        let limiter = BinLimiter { bins: fresh, need: &need, spread: SPREAD, hot: hot.as_deref() };
+        let adjacent = no_flags(n);
+        let limiter = BinLimiter {
+            bins: fresh,
+            need: &need,
+            spread: SPREAD,
+            hot: hot.as_deref(),
+            adjacent: Some(&adjacent),
+        };
         // every particle walks its own support: a pair within max(h_i, h_j) is seen from one side
         let deepest: Vec<u8> = (0..n)
             .into_par_iter()
@@ -162,7 +179,8 @@ impl<const D: usize> Simulation<D> {
                 deepest
             })
             .collect();
-        self.apply_limits(&vec![true; n], bins, &deepest, &need, hot.as_deref())
+        let shared = hot.map(|hot| with_adjacent(hot, &adjacent));
+        self.apply_limits(&vec![true; n], bins, &deepest, &need, shared.as_deref())
     }
 
     /// The particles that share one bin: `u > u_hot`, with u predicted to now (None: none).
@@ -299,8 +317,14 @@ impl<const D: usize> Simulation<D> {
         let need: Vec<AtomicU8> = (0..self.pos.len()).map(|_| AtomicU8::new(0)).collect();
         let bins_now = self.blocks.bin.clone();
         let hot = self.hot_particles();
-        let limiter =
-            BinLimiter { bins: &bins_now, need: &need, spread: SPREAD, hot: hot.as_deref() };
+        let adjacent = no_flags(self.pos.len());
+        let limiter = BinLimiter {
+            bins: &bins_now,
+            need: &need,
+            spread: SPREAD,
+            hot: hot.as_deref(),
+            adjacent: Some(&adjacent),
+        };
         // the predictions are read, not changed, by the loops: lend them out of the state
         let vel_pred = std::mem::take(&mut self.blocks.vel_pred);
         let u_pred = std::mem::take(&mut self.blocks.u_pred);
@@ -348,7 +372,8 @@ impl<const D: usize> Simulation<D> {
                 want.max(old.saturating_sub(1))
             })
             .collect();
-        self.apply_limits(&active, &mut bins, &deepest, &need, hot.as_deref())?;
+        let shared = hot.map(|hot| with_adjacent(hot, &adjacent));
+        self.apply_limits(&active, &mut bins, &deepest, &need, shared.as_deref())?;
         self.wake_up(&active, &need);
         self.begin_steps(&active, &bins)
     }
