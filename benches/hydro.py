@@ -4,7 +4,7 @@ gamma = 5/3, default scheme, cubic spline) on n^3 lattices, run to ``--t-end``.
 Run it (from the repository root)::
 
     ./dev bench hydro --n 32 64                  # 32^3 (~1.5 min on 2 cores) and 64^3 (~15+ min)
-    ./dev bench hydro --n 64 --timesteps individual   # block time steps
+    ./dev bench hydro --n 64 --timesteps individual   # block time steps (INDIVIDUAL_SCHEME)
     ./dev bench hydro --n 32 --t-end 0.05
     .venv/bin/python benches/hydro.py --n 32 64 --t-end 0.1
 
@@ -49,6 +49,15 @@ import numpy as np
 
 import sphkit
 
+#: ``--timesteps``: "individual" is ``sphkit.problems.INDIVIDUAL_SCHEME`` (total-energy kicks,
+#: no energy criterion); "individual-internal" the block steps with the library's defaults
+#: (internal-energy kicks and the energy criterion).
+SCHEMES = {
+    "global": {"timesteps": "global"},
+    "individual": sphkit.problems.INDIVIDUAL_SCHEME,
+    "individual-internal": {"timesteps": "individual"},
+}
+
 BINS = 50
 R_MAX = 0.5
 
@@ -76,7 +85,7 @@ def run_case(
 ) -> dict:
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
-    sim = sphkit.problems.sedov(dim=3, n=n, timesteps=timesteps)
+    sim = sphkit.problems.sedov(dim=3, n=n, **SCHEMES[timesteps])
     setup_s = time.perf_counter() - t0
     updates0 = sim.updates
     timing0 = sim.timing()
@@ -135,7 +144,7 @@ def main(argv=None) -> None:
     parser.add_argument(
         "--timesteps",
         nargs="+",
-        choices=["global", "individual"],
+        choices=list(SCHEMES),
         default=["global"],
         help="time-step schemes to run (default global)",
     )

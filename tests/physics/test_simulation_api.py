@@ -156,6 +156,9 @@ elif case == "sedov":
 elif case == "pressure_energy":  # its smoothed pressures, with individual time steps
     sim = sphkit.problems.sedov(dim=2, n=24, timesteps="individual", formulation=case)
     sim.run(0.01, progress=False)
+elif case == "total_energy":  # the Sedov benchmark's individual steps
+    sim = sphkit.problems.sedov(dim=3, n=12, **sphkit.problems.INDIVIDUAL_SCHEME)
+    sim.run(0.01, progress=False)
 else:  # individual time steps, into the blast's first segment and out at its end
     sim = sphkit.problems.sedov(dim=3, n=12, timesteps="individual")
     sim.run(0.01, progress=False)
@@ -179,7 +182,7 @@ def _run_child(case: str, threads: int, path) -> tuple[dict, dict]:
         return meta, {k: data[k] for k in data.files}
 
 
-@pytest.mark.parametrize("case", ["sod", "sedov", "individual", "pressure_energy"])
+@pytest.mark.parametrize("case", ["sod", "sedov", "individual", "pressure_energy", "total_energy"])
 def test_results_identical_for_1_and_2_threads(case, tmp_path):
     meta1, arrays1 = _run_child(case, 1, tmp_path / "one.npz")
     meta2, arrays2 = _run_child(case, 2, tmp_path / "two.npz")
@@ -360,11 +363,13 @@ def test_individual_timesteps_sedov_16():
 
 
 def test_individual_timesteps_sedov_32_energy():
-    """3D Sedov 32^3 to t = 0.1 with block steps, one segment: the hot particles sharing one
-    bin (``hot_bin_factor``) keep the energy error below 1e-4 (measured 1.6e-5; without them
-    -5.2e-4; the global step -9.6e-5 with 14.4 M updates) in under 3.5 M updates (measured
-    2.9 M), momentum to round-off, the density peak within 1 % of the shock."""
-    sim = sphkit.problems.sedov(dim=3, n=32, timesteps="individual")
+    """3D Sedov 32^3 to t = 0.1 with block steps (``sphkit.problems.INDIVIDUAL_SCHEME``: total-
+    energy kicks, no energy criterion), one segment: the hot particles and their neighbours in
+    one bin keep the energy error below 1e-4 (measured 2.1e-5; the internal-energy kicks with
+    the energy criterion: 5.4e-5 in 4.9 M updates; the global step -9.6e-5 with 14.4 M) in
+    under 1.5 M updates (measured 1.26 M), momentum to round-off, the density peak within 1 %
+    of the shock."""
+    sim = sphkit.problems.sedov(dim=3, n=32, **sphkit.problems.INDIVIDUAL_SCHEME)
     e0 = sim.diagnostics()["total"][0]
     sim.run(0.1, progress=False)
     d = sim.diagnostics()
@@ -381,7 +386,7 @@ def test_individual_timesteps_sedov_32_energy():
         f"({peak / shock - 1:+.2%})"
     )
     assert energy < 1e-4
-    assert sim.updates < 3.5e6
+    assert sim.updates < 1.5e6
     assert momentum < 1e-12
     assert abs(peak / shock - 1) < 0.01
 
