@@ -163,6 +163,8 @@ def test_bad_input_is_refused_before_any_work():
         mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, timesteps="individual")
     with pytest.raises(ValueError, match="corrector_iterations"):
         mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, corrector_iterations=2)
+    with pytest.raises(ValueError, match="total_energy"):
+        mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, total_energy=True)
     with pytest.raises(ValueError, match="unknown scheme option"):
         mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, courantt=0.2)
     with pytest.raises(ValueError, match="pos"):

@@ -271,16 +271,23 @@ def test_run_from_swift_layout_ic_file(tmp_path):
     assert (np.abs(last.fields["vel"]).max()) > 0  # the hot spot pushes outward
 
 
-@pytest.mark.parametrize("formulation", ["density_energy", "pressure_energy"])
+@pytest.mark.parametrize("formulation", ["density_energy", "pressure_energy", "total_energy"])
 def test_restart_with_individual_timesteps_is_bitwise_identical(tmp_path, formulation):
     """Interrupted in the middle of a block-step segment (bins, step ends and predictions in the
-    restart file; the smoothed pressures of pressure-energy SPH), the restarted run ends with the
-    uninterrupted run's snapshots, byte for byte."""
+    restart file; the smoothed pressures of pressure-energy SPH; de/dt of total-energy kicks),
+    the restarted run ends with the uninterrupted run's snapshots, byte for byte."""
     a, b = tmp_path / "a", tmp_path / "b"
-    over = ['scheme.timesteps="individual"', f'scheme.formulation="{formulation}"']
+    over = ['scheme.timesteps="individual"']
+    params = SEDOV2D.replace("1e-9", "1e9")
+    if formulation == "total_energy":
+        # without the energy criterion the steps are longer: a longer run, snapshots further apart
+        over += ["scheme.total_energy=true", "scheme.energy_factor=0.0"]
+        params = params.replace("t_end = 0.01", "t_end = 0.04").replace("= 0.0025", "= 0.01")
+    else:
+        over.append(f'scheme.formulation="{formulation}"')
     for d in (a, b):
         d.mkdir()
-        (d / "p.toml").write_text(SEDOV2D.replace("1e-9", "1e9"))
+        (d / "p.toml").write_text(params)
     Runner(a / "p.toml", over, progress=False).run()
     stopped = Runner(b / "p.toml", over, progress=False, stop_after_steps=11).run()
     assert stopped.sim._core.state()["blocks_running"]  # stopped inside a segment

@@ -504,6 +504,42 @@ mod tests {
             .collect()
     }
 
+    /// After each of the first `substeps` sub-steps: (bin of a hot particle that begins a step,
+    /// bin of a cold one that begins a step within `max(h_i, h_j)` of it).
+    fn adjacent_bins(sim: &mut Simulation<2>, u_hot: f64, substeps: usize) -> Vec<(u8, u8)> {
+        let mut pairs = Vec::new();
+        for _ in 0..substeps {
+            sim.advance_blocks(0.01, 1).unwrap();
+            let b = &sim.blocks;
+            let starts = |i: usize| b.ti_begin[i] == b.ti_now;
+            let n = sim.pos.len();
+            for i in (0..n).filter(|&i| b.u_pred[i] > u_hot && starts(i)) {
+                for j in (0..n).filter(|&j| b.u_pred[j] <= u_hot && starts(j)) {
+                    let d2: f64 = (0..2)
+                        .map(|a| {
+                            let d = (sim.pos[i][a] - sim.pos[j][a]).abs();
+                            d.min(1.0 - d).powi(2)
+                        })
+                        .sum();
+                    if d2.sqrt() < sim.h[i].max(sim.h[j]) {
+                        pairs.push((b.bin[i], b.bin[j]));
+                    }
+                }
+            }
+        }
+        pairs
+    }
+
+    #[test]
+    fn neighbours_of_hot_particles_share_their_bin() {
+        let mut sim = blast(0.3);
+        let u_hot = 0.3 * sim.mean_u();
+        let pairs = adjacent_bins(&mut sim, u_hot, 20);
+        assert!(pairs.len() > 20, "only {} hot-cold neighbour pairs", pairs.len());
+        let apart: Vec<_> = pairs.iter().filter(|(a, b)| a != b).collect();
+        assert!(apart.is_empty(), "hot and cold neighbours in different bins: {apart:?}");
+    }
+
     #[test]
     fn hot_particles_share_one_bin() {
         let mut sim = blast(0.3);
