@@ -114,6 +114,23 @@ def test_statistics_log_and_snapshot_times(tmp_path):
     assert len(list((out / "restart").glob("restart_*.h5"))) == 3  # keep = 3
 
 
+def test_statistics_of_individual_timesteps(tmp_path):
+    """With block steps, ``active`` counts the particles updated in each sub-step and ``bins``
+    the particles in each time bin (all of them, in more than one bin once the blast runs)."""
+    (tmp_path / "p.toml").write_text(SEDOV2D)
+    result = Runner(tmp_path / "p.toml", ['scheme.timesteps="individual"'], progress=False).run()
+    sim = result.sim
+    with open(result.output / "statistics.csv") as f:
+        rows = list(csv.DictReader(f))
+    active = [int(r["active"]) for r in rows]
+    assert sum(active) == sim.updates and min(active) < sim.n
+    bins = [[int(c) for c in r["bins"].split()] for r in rows]
+    assert all(sum(b) == sim.n for b in bins)
+    assert max(sum(c > 0 for c in b) for b in bins) > 1
+    summary = (result.output / "run.log").read_text().strip().splitlines()[-1]
+    assert "done:" in summary and "would need" not in summary
+
+
 def no_wall(path: Path) -> list[dict]:
     """The rows of a statistics.csv without the wall-clock column."""
     with open(path) as f:

@@ -353,6 +353,13 @@ impl PySimulation {
         py.detach(|| on_pool(pool, || with_sim!(sim, s => s.bin_histogram()))).into_pyarray(py)
     }
 
+    /// Particles per time bin of the current segment of individual time steps (see
+    /// `Simulation::bin_counts` in the core): bin k holds the steps of `segment / 2^k`.
+    fn bin_counts<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<u64>> {
+        let sim = &self.sim;
+        with_sim!(sim, s => s.bin_counts()).into_pyarray(py)
+    }
+
     /// Each particle's own time step, in the caller's order.
     fn particle_timesteps<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
         let pool = &self.pool;

@@ -329,6 +329,7 @@ class Runner:
                 index += 1
             driver["snapshot_index"] = index
         taken = 0
+        individual = sim.scheme.get("timesteps") == "individual"
         with progress_bar(sim.time, t_end, enabled=self.progress) as bar:
             say = bar.write if self.root else _Quiet()
             while sim.time < t_end and not self._stopping():
@@ -338,8 +339,11 @@ class Runner:
                 taken += 1
                 if taken == self.stop_after_steps:
                     signal.raise_signal(signal.SIGINT)
-                hist = sim._core.bin_histogram()
-                driver["block_updates"] += block_share(hist)
+                if individual:  # the bins the particles are in
+                    hist = sim._core.bin_counts()
+                else:  # the bins their own steps would give, and what block steps would cost
+                    hist = sim._core.bin_histogram()
+                    driver["block_updates"] += block_share(hist)
                 wall = _time.perf_counter() - wall0
                 active = sim.updates - updates_before
                 stats.append(diagnostics_row(sim, sim.time - t_before, wall, hist, active))
@@ -393,11 +397,14 @@ class Runner:
         per = cpu / updates * 1e6 if updates else float("nan")
         block = driver.get("block_updates", 0.0)
         ranks = "" if self.comm is None else f" (all {self.comm.size} ranks)"
-        return (
+        done = (
             f"done: t = {sim.time:.6g}, {sim.steps} steps, {updates} particle updates, "
             f"wall {wall:.1f} s, CPU{ranks} {cpu:.1f} s, {per:.2f} us CPU per particle update, "
-            f"energy error {err:+.2e}; block time steps would need ~{block:.3g} updates"
+            f"energy error {err:+.2e}"
         )
+        if sim.scheme.get("timesteps") == "individual":  # the updates above are the real ones
+            return done
+        return done + f"; block time steps would need ~{block:.3g} updates"
 
 
 class _Quiet:

@@ -111,6 +111,22 @@ impl<const D: usize> Simulation<D> {
         Ok(taken)
     }
 
+    /// Particles per time bin of the current (or last) segment of individual time steps, bin k
+    /// holding the steps of `segment / 2^k`, up to the deepest bin in use; empty before the
+    /// first segment.
+    pub fn bin_counts(&self) -> Vec<u64> {
+        let bins = &self.blocks.bin;
+        if bins.len() != self.pos.len() {
+            return Vec::new();
+        }
+        let deepest = bins.iter().copied().max().unwrap_or(0) as usize;
+        let mut counts = vec![0u64; deepest + 1];
+        for &k in bins {
+            counts[k as usize] += 1;
+        }
+        counts
+    }
+
     /// Start a segment from the current (synchronised) time to `t_end`: bins from each
     /// particle's own step, the first half kicks.
     fn start_segment(&mut self, t_end: f64) -> Result<()> {
