@@ -21,12 +21,10 @@
 //! thin (few particles hold much of the energy).
 
 use super::evaluate::Span;
-use super::leapfrog::{kick_particle, Rates};
 use super::timestep::time_bin;
 use super::Simulation;
 use crate::error::{Result, SphError};
 use crate::hydro::force::BinLimiter;
-use crate::hydro::viscosity::kicked_alpha;
 use crate::kernel::with_kernel;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
@@ -176,13 +174,13 @@ impl<const D: usize> Simulation<D> {
         let tree = &self.tree;
         let (h, fresh) = (&self.h, &*bins);
         let hot = self.hot_particles();
-        let adjacent = no_flags(n);
+        let adjacent = hot.as_ref().map(|_| no_flags(n));
         let limiter = BinLimiter {
             bins: fresh,
             need: &need,
             spread: SPREAD,
             hot: hot.as_deref(),
-            adjacent: Some(&adjacent),
+            adjacent: adjacent.as_deref(),
         };
         // every particle walks its own support: a pair within max(h_i, h_j) is seen from one side
         let deepest: Vec<u8> = (0..n)
@@ -195,7 +193,7 @@ impl<const D: usize> Simulation<D> {
                 deepest
             })
             .collect();
-        let shared = hot.map(|hot| with_adjacent(hot, &adjacent));
+        let shared = hot.zip(adjacent).map(|(hot, adjacent)| with_adjacent(hot, &adjacent));
         self.apply_limits(&vec![true; n], bins, &deepest, &need, shared.as_deref())
     }
 
@@ -286,9 +284,7 @@ impl<const D: usize> Simulation<D> {
             let new = self.blocks.step_length(j);
             // v^{n+1/2} = v^n + a^n dt_new / 2: take back what the longer step kicked more
             let back = 0.5 * (old - new);
-            let r = Rates { acc: &self.acc[j], dudt: self.dudt[j], dedt: self.dedt[j] };
-            kick_particle(&mut self.vel[j], &mut self.u[j], r, -back, self.opts.total_energy);
-            self.alpha[j] = kicked_alpha(&self.opts, self.alpha[j], self.dalpha[j], -back);
+            self.kick_one(j, -back);
         }
     }
 
@@ -306,9 +302,7 @@ impl<const D: usize> Simulation<D> {
             let half = 0.5 * b.step_length(i);
             b.vel_pred[i] = self.vel[i];
             b.u_pred[i] = self.u[i];
-            let r = Rates { acc: &self.acc[i], dudt: self.dudt[i], dedt: self.dedt[i] };
-            kick_particle(&mut self.vel[i], &mut self.u[i], r, half, self.opts.total_energy);
-            self.alpha[i] = kicked_alpha(&self.opts, self.alpha[i], self.dalpha[i], half);
+            self.kick_one(i, half);
         }
         self.dt = self.next_substep_length();
         Ok(())
@@ -333,13 +327,13 @@ impl<const D: usize> Simulation<D> {
         let need: Vec<AtomicU8> = (0..self.pos.len()).map(|_| AtomicU8::new(0)).collect();
         let bins_now = self.blocks.bin.clone();
         let hot = self.hot_particles();
-        let adjacent = no_flags(self.pos.len());
+        let adjacent = hot.as_ref().map(|_| no_flags(self.pos.len()));
         let limiter = BinLimiter {
             bins: &bins_now,
             need: &need,
             spread: SPREAD,
             hot: hot.as_deref(),
-            adjacent: Some(&adjacent),
+            adjacent: adjacent.as_deref(),
         };
         // the predictions are read, not changed, by the loops: lend them out of the state
         let vel_pred = std::mem::take(&mut self.blocks.vel_pred);
@@ -356,9 +350,7 @@ impl<const D: usize> Simulation<D> {
             }
             count += 1;
             let half = 0.5 * self.blocks.step_length(i);
-            let r = Rates { acc: &self.acc[i], dudt: self.dudt[i], dedt: self.dedt[i] };
-            kick_particle(&mut self.vel[i], &mut self.u[i], r, half, self.opts.total_energy);
-            self.alpha[i] = kicked_alpha(&self.opts, self.alpha[i], self.dalpha[i], half);
+            self.kick_one(i, half);
             self.blocks.vel_pred[i] = self.vel[i];
             self.blocks.u_pred[i] = self.u[i];
         }
@@ -388,7 +380,7 @@ impl<const D: usize> Simulation<D> {
                 want.max(old.saturating_sub(1))
             })
             .collect();
-        let shared = hot.map(|hot| with_adjacent(hot, &adjacent));
+        let shared = hot.zip(adjacent).map(|(hot, adjacent)| with_adjacent(hot, &adjacent));
         self.apply_limits(&active, &mut bins, &deepest, &need, shared.as_deref())?;
         self.wake_up(&active, &need);
         self.begin_steps(&active, &bins)

@@ -132,6 +132,13 @@ impl<const D: usize> Simulation<D> {
             .for_each(|(a, &da)| *a = kicked_alpha(opts, *a, da, half));
     }
 
+    /// One kick of particle i's v, u and alpha by `dt` (individual time steps).
+    pub(super) fn kick_one(&mut self, i: usize, dt: f64) {
+        let r = Rates { acc: &self.acc[i], dudt: self.dudt[i], dedt: self.dedt[i] };
+        kick_particle(&mut self.vel[i], &mut self.u[i], r, dt, self.opts.total_energy);
+        self.alpha[i] = kicked_alpha(&self.opts, self.alpha[i], self.dalpha[i], dt);
+    }
+
     /// Largest mismatch between the predicted and the corrected state: `|v - v_pred| / v_sig,max`
     /// and `|u - u_pred| / u`.
     fn prediction_error(&self, vel_pred: &[[f64; D]], u_pred: &[f64]) -> f64 {
@@ -148,7 +155,7 @@ impl<const D: usize> Simulation<D> {
 }
 
 /// A particle's rates for a kick: acceleration, du/dt and de/dt.
-pub(super) struct Rates<'a, const D: usize> {
+struct Rates<'a, const D: usize> {
     pub acc: &'a [f64; D],
     pub dudt: f64,
     pub dedt: f64,
@@ -157,7 +164,7 @@ pub(super) struct Rates<'a, const D: usize> {
 // v += dt a; u += dt du/dt, or with total_energy: e = u + v^2/2 += dt de/dt   (Monaghan 1997)
 /// One kick of a particle's v and u by `dt`.
 #[inline]
-pub(super) fn kick_particle<const D: usize>(
+fn kick_particle<const D: usize>(
     v: &mut [f64; D],
     u: &mut f64,
     r: Rates<'_, D>,
