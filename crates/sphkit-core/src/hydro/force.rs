@@ -4,6 +4,7 @@
 //! Each pair's contributions to i and to j are computed from the same numbers in opposite
 //! order, so they are exactly opposite and linear momentum is conserved to round-off.
 
+use super::exchange::{Exchange, Ledger};
 use super::pressure_energy::{pair_term, Smoothed};
 use super::viscosity::{conduction_limit, conduction_speed, viscous_pi};
 use super::HydroOptions;
@@ -49,11 +50,13 @@ pub struct ForceOut<const D: usize> {
     pub v_sig: f64,
     /// The deepest time bin among the neighbours (with a [`BinLimiter`]; else 0).
     pub deepest: u8,
+    /// Energy per unit mass from the pairwise exchange (with an [`Exchange`]; else 0).
+    pub exchange: f64,
 }
 
 impl<const D: usize> Default for ForceOut<D> {
     fn default() -> Self {
-        ForceOut { acc: [0.0; D], dudt: 0.0, v_sig: 0.0, deepest: 0 }
+        ForceOut { acc: [0.0; D], dudt: 0.0, v_sig: 0.0, deepest: 0, exchange: 0.0 }
     }
 }
 
@@ -100,7 +103,7 @@ impl BinLimiter<'_> {
     }
 }
 
-/// What particle j adds to particle i.
+/// What particle j adds to particle i; returns the pair's term of de_i/dt = du_i/dt + v_i . a_i.
 #[inline(always)]
 fn pair<K: Kernel, const D: usize>(
     p: &ForceInput<'_, D>,
@@ -110,15 +113,16 @@ fn pair<K: Kernel, const D: usize>(
     dx: &[f64; D],
     r: f64,
     out: &mut ForceOut<D>,
-) {
+) -> f64 {
     let (hi, hj) = (p.h[i], p.h[j]);
     // F = dW/dr, zero outside each particle's own support
     let fi = if r < K::SUPPORT * hi { K::dw::<D>(r, hi) } else { 0.0 };
     let fj = if r < K::SUPPORT * hj { K::dw::<D>(r, hj) } else { 0.0 };
     let rinv = 1.0 / r;
-    let mut w = 0.0;
+    let (mut w, mut vi_dx) = (0.0, 0.0);
     for a in 0..D {
         w += (p.vel[i][a] - p.vel[j][a]) * dx[a];
+        vi_dx += p.vel[i][a] * dx[a];
     }
     w *= rinv; // w_ij = v_ij . rhat
     let m_j = p.mass[j];
@@ -156,6 +160,8 @@ fn pair<K: Kernel, const D: usize>(
     // signal velocity for the time step: (c_i + c_j)/2 - beta min(w, 0)   (Monaghan 1997)
     let v_sig = 0.5 * (p.sound[i] + p.sound[j]) - o.beta * w.min(0.0);
     out.v_sig = out.v_sig.max(v_sig);
+    // de_ij = m_j (du_ij/dt + v_i . a_ij): the pair term of the total energy equation (Monaghan 1997)
+    m_j * (dudt - scalar * vi_dx * rinv)
 }
 
 /// Accelerations, du/dt and signal velocities of every particle (tree order).
@@ -174,6 +180,22 @@ pub fn force_loop<K: Kernel, const D: usize>(
     limiter: Option<&BinLimiter<'_>>,
     order: Option<&[u32]>,
 ) -> Vec<ForceOut<D>> {
+    force_loop_exchange::<K, D>(tree, input, opts, node_reach, active, limiter, order, None).0
+}
+
+/// [`force_loop`] with the pairwise energy exchange of individual time steps: each computed
+/// particle's [`ForceOut::exchange`], and the ledger of what the others receive, in leaf order.
+#[allow(clippy::too_many_arguments)]
+pub fn force_loop_exchange<K: Kernel, const D: usize>(
+    tree: &KdTree<D>,
+    input: &ForceInput<'_, D>,
+    opts: &HydroOptions,
+    node_reach: &[f64],
+    active: Option<&[bool]>,
+    limiter: Option<&BinLimiter<'_>>,
+    order: Option<&[u32]>,
+    exchange: Option<&Exchange<'_>>,
+) -> (Vec<ForceOut<D>>, Vec<Ledger>) {
     let mut out = vec![ForceOut::default(); tree.len()];
     let slices = tree.leaf_slices(&mut out);
     let pts = tree.points();
@@ -182,15 +204,16 @@ pub fn force_loop<K: Kernel, const D: usize>(
         None => true,
         Some(a) => a[i],
     };
-    with_metric!(tree, metric => {
-        slices.into_par_iter().enumerate().for_each_init(
+    let ledger = with_metric!(tree, metric => {
+        slices.into_par_iter().enumerate().map_init(
             || (NearScan::default(), Vec::<u64>::new()),
             |(near, pairs), (li, outs)| with_avx2(#[inline(always)] || {
+                let mut ledger = Ledger::new();
                 let leaf = tree.first_leaf() + li;
                 let nd = tree.nodes()[leaf];
                 let range = nd.start as usize..nd.end as usize;
                 if !range.clone().any(is_active) {
-                    return;
+                    return ledger;
                 }
                 tree.near_scan_collect(metric, leaf, node_reach[leaf], Some(node_reach), near);
                 for (o, i) in outs.iter_mut().zip(range) {
@@ -202,9 +225,17 @@ pub fn force_loop<K: Kernel, const D: usize>(
                     o.v_sig = input.sound[i];
                     let mut visit = |j: usize, r2: f64| {
                         let dx = metric.separation(x, &pts[j]);
-                        pair::<K, D>(input, opts, i, j, &dx, r2.sqrt(), o);
+                        let de = pair::<K, D>(input, opts, i, j, &dx, r2.sqrt(), o);
                         if let Some(l) = limiter {
                             l.visit(i, j, &mut o.deepest);
+                        }
+                        if let Some(ex) = exchange {
+                            // the energy of the pair's interval: to i, and from j if j sleeps
+                            let de = de * ex.interval(i, j);
+                            o.exchange += de;
+                            if !is_active(j) {
+                                ledger.push((j as u32, -input.mass[i] / input.mass[j] * de));
+                            }
                         }
                     };
                     let inside = |j: usize, r2: f64| {
@@ -234,8 +265,9 @@ pub fn force_loop<K: Kernel, const D: usize>(
                         }
                     }
                 }
+                ledger
             }),
-        )
+        ).collect::<Vec<Ledger>>()
     });
-    out
+    (out, ledger)
 }

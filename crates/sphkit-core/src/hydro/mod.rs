@@ -13,6 +13,7 @@
 
 pub mod density;
 pub mod derived;
+pub mod exchange;
 pub mod force;
 pub mod pressure_energy;
 pub mod viscosity;

@@ -24,6 +24,7 @@ use super::evaluate::Span;
 use super::timestep::time_bin;
 use super::Simulation;
 use crate::error::{Result, SphError};
+use crate::hydro::exchange::Exchange;
 use crate::hydro::force::BinLimiter;
 use crate::kernel::with_kernel;
 use rayon::prelude::*;
@@ -338,7 +339,7 @@ impl<const D: usize> Simulation<D> {
         // the predictions are read, not changed, by the loops: lend them out of the state
         let vel_pred = std::mem::take(&mut self.blocks.vel_pred);
         let u_pred = std::mem::take(&mut self.blocks.u_pred);
-        let evaluated = self.evaluate_active(&vel_pred, &u_pred, &active, &limiter);
+        let evaluated = self.evaluate_active(&vel_pred, &u_pred, &active, &limiter, ti_next);
         self.blocks.vel_pred = vel_pred;
         self.blocks.u_pred = u_pred;
         let deepest = evaluated?;
@@ -394,13 +395,22 @@ impl<const D: usize> Simulation<D> {
         u_pred: &[f64],
         active: &[bool],
         limiter: &BinLimiter<'_>,
+        ti_next: u64,
     ) -> Result<Vec<u8>> {
         let b = &self.blocks;
         let since: Vec<f64> =
             (0..self.pos.len()).into_par_iter().map(|i| b.step_length(i)).collect();
+        // with total-energy kicks, the energy exchange since each particle's last evaluation
+        let last: Vec<f64> = if self.opts.total_energy {
+            b.ti_begin.par_iter().map(|&ti| b.time_of(ti)).collect()
+        } else {
+            Vec::new()
+        };
+        let exchange = Exchange { last: &last, now: b.time_of(ti_next) };
+        let exchange = self.opts.total_energy.then_some(&exchange);
         with_kernel!(self.kernel, K => {
             self.density_with_mask::<K>(vel_pred, u_pred, Some(active), Span::Each(&since))?;
-            self.forces_with_mask::<K>(vel_pred, u_pred, Some(active), Some(limiter))
+            self.forces_with_mask::<K>(vel_pred, u_pred, Some(active), Some(limiter), exchange)
         })
     }
 

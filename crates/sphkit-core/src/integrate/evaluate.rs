@@ -6,7 +6,8 @@ use super::Simulation;
 use crate::error::{Result, SphError};
 use crate::hydro::density::density_loop;
 use crate::hydro::density::DensityOut;
-use crate::hydro::force::{force_loop, BinLimiter, ForceInput};
+use crate::hydro::exchange::{apply_ledger, Exchange};
+use crate::hydro::force::{force_loop_exchange, BinLimiter, ForceInput};
 use crate::hydro::viscosity::switch_rate;
 use crate::hydro::{derived, Formulation, Switch};
 use crate::kernel::{with_kernel, Kernel};
@@ -88,7 +89,7 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn forces_with<K: Kernel>(&mut self, vel: &[[f64; D]], u: &[f64]) -> Result<()> {
-        self.forces_with_mask::<K>(vel, u, None, None).map(|_| ())
+        self.forces_with_mask::<K>(vel, u, None, None, None).map(|_| ())
     }
 
     /// The density loop of the `active` particles (all: None); the others keep their values.
@@ -140,7 +141,8 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// The force loop of the `active` particles (all: None) with every particle's pressure and
-    /// sound speed from its (predicted) rho and `u`; the others keep their forces. Returns each
+    /// sound speed from its (predicted) rho and `u`; the others keep their forces. With an
+    /// `exchange`, the pairs' energies are added to `self.u` of both sides. Returns each
     /// particle's deepest neighbour bin (with a `limiter`; else zeros).
     pub(super) fn forces_with_mask<K: Kernel>(
         &mut self,
@@ -148,6 +150,7 @@ impl<const D: usize> Simulation<D> {
         u: &[f64],
         active: Option<&[bool]>,
         limiter: Option<&BinLimiter<'_>>,
+        exchange: Option<&Exchange<'_>>,
     ) -> Result<Vec<u8>> {
         let t = Instant::now();
         let pressure_energy = self.opts.formulation == Formulation::PressureEnergy;
@@ -184,8 +187,21 @@ impl<const D: usize> Simulation<D> {
             sound: &self.sound,
             alpha: &alpha_eff,
         };
-        let forces =
-            force_loop::<K, D>(&self.tree, &input, &self.opts, &node_reach, active, limiter, order);
+        let (forces, ledger) = force_loop_exchange::<K, D>(
+            &self.tree,
+            &input,
+            &self.opts,
+            &node_reach,
+            active,
+            limiter,
+            order,
+            exchange,
+        );
+        if exchange.is_some() {
+            // (zero for the particles not computed)
+            self.u.par_iter_mut().zip(&forces).for_each(|(u, f)| *u += f.exchange);
+            apply_ledger(&mut self.u, &ledger);
+        }
         set_computed(&mut self.acc, active, |i| forces[i].acc);
         set_computed(&mut self.dudt, active, |i| forces[i].dudt);
         set_computed(&mut self.dedt, active, |i| {

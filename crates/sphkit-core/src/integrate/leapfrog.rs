@@ -132,9 +132,11 @@ impl<const D: usize> Simulation<D> {
             .for_each(|(a, &da)| *a = kicked_alpha(opts, *a, da, half));
     }
 
-    /// One kick of particle i's v, u and alpha by `dt` (individual time steps).
+    /// One kick of particle i's v, u and alpha by `dt` (individual time steps). With
+    /// total-energy kicks, e = u + v^2/2 changes only through the pairwise exchange (in the
+    /// force loop, see [`crate::hydro::exchange`]), so the kick moves u by the change of v^2/2.
     pub(super) fn kick_one(&mut self, i: usize, dt: f64) {
-        let r = Rates { acc: &self.acc[i], dudt: self.dudt[i], dedt: self.dedt[i] };
+        let r = Rates { acc: &self.acc[i], dudt: self.dudt[i], dedt: 0.0 };
         kick_particle(&mut self.vel[i], &mut self.u[i], r, dt, self.opts.total_energy);
         self.alpha[i] = kicked_alpha(&self.opts, self.alpha[i], self.dalpha[i], dt);
     }

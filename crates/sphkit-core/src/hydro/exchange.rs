@@ -1,0 +1,61 @@
+//! Pairwise energy exchange for individual time steps with total-energy kicks: each pair's
+//! share of de/dt is integrated over the time since either of the two was last evaluated, by
+//! whichever is evaluated now, and the energy one particle gains the other loses.
+//!
+//! With individual steps, two neighbours in different time bins each integrate their
+//! exchange of energy with their own step, and the two halves do not cancel (on the 3D Sedov
+//! blast 3 % of the energy was lost that way). Here the pair's exchange is integrated once,
+//! as meshless codes exchange fluxes between time bins (Hopkins 2015, MNRAS 450, 53,
+//! Sec. 2.7): when particle i is evaluated at time t, each neighbour j's term `de_ij` of
+//! de_i/dt covers the interval since the later of their last evaluations, `t - max(t_i, t_j)`;
+//! an inactive j gets `-m_i de_ij dt / m_j` at once. Every moment of a pair's history is
+//! counted exactly once, whatever the bins, so the total energy is conserved to round-off; the
+//! time integration of the exchange is first order (the rate at the interval's end).
+
+/// What the force loop needs for the exchange.
+#[derive(Debug, Clone, Copy)]
+pub struct Exchange<'a> {
+    /// Time of each particle's last evaluation (the start of its current step).
+    pub last: &'a [f64],
+    /// The time of this evaluation.
+    pub now: f64,
+}
+
+impl Exchange<'_> {
+    // dt_ij = t - max(t_i, t_j)
+    /// The interval pair (i, j) is integrated over now.
+    #[inline(always)]
+    pub fn interval(&self, i: usize, j: usize) -> f64 {
+        self.now - self.last[i].max(self.last[j])
+    }
+}
+
+/// Energies given to the neighbours that are not evaluated: `(j, energy per unit mass)`, in
+/// the order of the evaluated particles and their neighbour visits.
+pub type Ledger = Vec<(u32, f64)>;
+
+/// Add the ledger's energies to `u`, in its order (the same sums for any thread count).
+pub fn apply_ledger(u: &mut [f64], ledger: &[Ledger]) {
+    for part in ledger {
+        for &(j, de) in part {
+            u[j as usize] += de;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pair_is_integrated_since_the_later_evaluation() {
+        let last = [0.0, 0.25, 0.5];
+        let x = Exchange { last: &last, now: 1.0 };
+        assert_eq!(x.interval(0, 1), 0.75);
+        assert_eq!(x.interval(1, 0), 0.75);
+        assert_eq!(x.interval(0, 2), 0.5);
+        let mut u = [1.0, 2.0, 3.0];
+        apply_ledger(&mut u, &[vec![(2, 0.5)], vec![(0, -1.0), (2, 0.25)]]);
+        assert_eq!(u, [0.0, 2.0, 3.75]);
+    }
+}
