@@ -22,9 +22,9 @@ One JSON line per n, printed when its run ends:
 - ``timing_s`` and ``timing_frac``: ``sim.timing()`` (wall seconds in tree builds, density
   loops, force loops and the rest of the step) and their shares of wall_s;
 - ``energy_error``: largest |E_total - E_total(0)| / E_total(0) over the steps (with individual
-  steps, between synchronisations, from the predicted v and u: 8.9e-6 against -2.0e-6 at t_end
-  at 64^3 with ``--timesteps individual``; without the shared hot bin, ``hot_bin_factor=0``, a
-  sawtooth of up to ~2e-3 at 32^3 that the synchronised state does not show);
+  steps, between synchronisations, from the predicted v and, with total-energy kicks, each
+  particle's e less its predicted kinetic energy: -4.7e-12 at 64^3 with ``--timesteps
+  individual``; with internal-energy kicks from the predicted u);
   ``energy_error_final`` at t_end;
   ``energy_error_sync``: largest error at the ``--segments`` synchronisation times (t_end split
   evenly; more segments cap the individual steps at the segment length, so the default of 1
@@ -50,8 +50,8 @@ import numpy as np
 
 import sphkit
 
-#: ``--timesteps``: "individual" is ``sphkit.problems.INDIVIDUAL_SCHEME`` (total-energy kicks,
-#: no energy criterion); "individual-internal" the block steps with the library's defaults
+#: ``--timesteps``: "individual" is ``sphkit.problems.INDIVIDUAL_SCHEME`` (total-energy kicks
+#: with the pairwise exchange, no energy criterion, no hot bin); "individual-internal" the block steps with the library's defaults
 #: (internal-energy kicks and the energy criterion).
 SCHEMES = {
     "global": {"timesteps": "global"},

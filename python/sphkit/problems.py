@@ -25,12 +25,18 @@ from .sim import Simulation
 KERNEL_2D = "quintic"
 ETA_2D = 3.0
 
-#: Individual time steps as the 3D Sedov benchmark runs them: total-energy kicks, so that the
-#: particles in one bin exchange energy exactly, and no internal-energy criterion (Courant and
-#: force criteria only; the hot particles and their neighbours share one bin). 3D Sedov 64^3 to
-#: t = 0.1: 14.7 M particle updates, energy error 8.9e-6 (the internal-energy kicks with the
-#: energy criterion: 32.8 M, 5.8e-5). Pass it as ``sedov(..., **INDIVIDUAL_SCHEME)``.
-INDIVIDUAL_SCHEME = {"timesteps": "individual", "total_energy": True, "energy_factor": 0.0}
+#: Individual time steps as the 3D Sedov benchmark runs them: total-energy kicks, with which
+#: the force loop books each pair's energy exchange once for both neighbours whatever their
+#: time bins (so the total energy is conserved to round-off and no shared hot bin is needed),
+#: and no internal-energy criterion (Courant and force criteria only). 3D Sedov 64^3 to
+#: t = 0.1: 8.0 M particle updates, energy error -4.7e-12 (internal-energy kicks with the
+#: energy criterion and the hot bin: 32.8 M, 5.8e-5). Pass it as ``sedov(..., **INDIVIDUAL_SCHEME)``.
+INDIVIDUAL_SCHEME = {
+    "timesteps": "individual",
+    "total_energy": True,
+    "energy_factor": 0.0,
+    "hot_bin_factor": 0.0,
+}
 
 #: The formulation of the problems with contact discontinuities (square, Kelvin-Helmholtz):
 #: pressure-energy SPH (Hopkins 2013), whose pressure is smooth across a contact, so that no

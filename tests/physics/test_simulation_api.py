@@ -364,16 +364,18 @@ def test_individual_timesteps_sedov_16():
 
 def test_individual_timesteps_sedov_32_energy():
     """3D Sedov 32^3 to t = 0.1 with block steps (``sphkit.problems.INDIVIDUAL_SCHEME``: total-
-    energy kicks, no energy criterion), one segment: the hot particles and their neighbours in
-    one bin keep the energy error below 1e-4 (measured 2.1e-5; the internal-energy kicks with
-    the energy criterion: 5.4e-5 in 4.9 M updates; the global step -9.6e-5 with 14.4 M) in
-    under 1.5 M updates (measured 1.26 M), momentum to round-off, the density peak within 1 %
-    of the shock."""
+    energy kicks whose pairwise exchange is booked once for both neighbours, no energy
+    criterion, no hot bin), one segment: the total energy is conserved to round-off at every
+    sub-step (below 1e-10; measured 1.6e-13 at t = 0.1; the internal-energy kicks with the
+    energy criterion: 5.4e-5 in 4.9 M updates; the global step -9.6e-5 with 14.4 M) in under
+    0.8 M updates (measured 715,568; 1.27 M with the hot bin), momentum to round-off, the
+    density peak within 1 % of the shock."""
     sim = sphkit.problems.sedov(dim=3, n=32, **sphkit.problems.INDIVIDUAL_SCHEME)
     e0 = sim.diagnostics()["total"][0]
     sim.run(0.1, progress=False)
     d = sim.diagnostics()
     energy = abs(d["total"][-1] / e0 - 1)
+    largest = np.max(np.abs(d["total"] / e0 - 1))
     f = sim.fields()
     momentum = np.abs(d["momentum"][-1]).max() / np.sum(f["mass"] * np.sqrt((f["vel"] ** 2).sum(1)))
     from sphkit.plot import sedov_peak_radius
@@ -382,11 +384,12 @@ def test_individual_timesteps_sedov_32_energy():
     shock = sphkit.exact.sedov_shock_radius(0.1)
     print(
         f"\nSedov 32^3 to t = 0.1, individual: {sim.updates} updates, energy error "
-        f"{energy:.2e}, momentum {momentum:.1e}, peak {peak:.4f} vs shock {shock:.4f} "
-        f"({peak / shock - 1:+.2%})"
+        f"{energy:.2e} ({largest:.2e} largest over the sub-steps), momentum {momentum:.1e}, "
+        f"peak {peak:.4f} vs shock {shock:.4f} ({peak / shock - 1:+.2%})"
     )
-    assert energy < 1e-4
-    assert sim.updates < 1.5e6
+    assert energy < 1e-10
+    assert largest < 1e-10
+    assert sim.updates < 0.8e6
     assert momentum < 1e-12
     assert abs(peak / shock - 1) < 0.01
 

@@ -154,6 +154,9 @@ pub struct HydroOptions {
     /// J. Comput. Phys. 136, 298) and set `u = e - v^2 / 2`, instead of kicking u with du/dt
     /// (default false). The pair terms of `de/dt` cancel exactly, so with global steps the
     /// total energy is conserved to round-off; u absorbs the leapfrog's kinetic-energy error.
+    /// With individual steps, e changes only through the pairwise exchange of
+    /// [`exchange`]: each pair's energy is integrated once, whatever the two bins, so the
+    /// total energy is conserved to round-off there too (and the hot bin is not needed).
     pub total_energy: bool,
     /// Sum every particle's neighbours in the order of their ids (the caller's order), and the
     /// energy criterion's mean u exactly: results independent of the tree, bit for bit those of

@@ -19,6 +19,11 @@
 //! few hot particles, which hold most of the energy, lost 5e-4 to 1.4e-3 of the total that way.
 //! In one bin their exchanges cancel as with global steps, at little cost, because hot gas is
 //! thin (few particles hold much of the energy).
+//!
+//! With total-energy kicks (`total_energy`) the kicks leave e = u + v^2/2 alone and the force
+//! loop books each pair's energy exchange once for both sides ([`crate::hydro::exchange`]), so
+//! the total energy is conserved to round-off whatever the bins, without the hot bin: 3D Sedov
+//! 64^3 to t = 0.1 in 8.0 M particle updates (14.7 M with the hot bin), energy error 4.7e-12.
 
 use super::evaluate::Span;
 use super::timestep::time_bin;
@@ -465,7 +470,10 @@ impl<const D: usize> Simulation<D> {
             .for_each(|(h, dv)| *h *= (dv * dt / d).exp());
     }
 
-    /// Mass, momentum and energies now, from the predicted velocities and energies.
+    /// Mass, momentum and energies now, from the predicted velocities and energies. With
+    /// total-energy kicks, the internal energy is each particle's e = u + v^2/2 (the energy it
+    /// holds, with the exchanges booked so far) less its predicted kinetic energy: the energy
+    /// of the pairs that neither side has evaluated since is booked when one of them is.
     fn predicted_diagnostics(&self) -> super::Diagnostics {
         let mut momentum = [0.0; 3];
         let (mut mass, mut kinetic, mut internal) = (0.0, 0.0, 0.0);
@@ -480,7 +488,12 @@ impl<const D: usize> Simulation<D> {
                 v2 += v[a] * v[a];
             }
             kinetic += 0.5 * m * v2;
-            internal += m * b.u_pred[i];
+            internal += m * if self.opts.total_energy {
+                let w2: f64 = self.vel[i].iter().map(|x| x * x).sum();
+                self.u[i] + 0.5 * (w2 - v2)
+            } else {
+                b.u_pred[i]
+            };
         }
         super::Diagnostics { time: self.time, mass, momentum, kinetic, internal }
     }
@@ -494,6 +507,10 @@ mod tests {
 
     /// A 2D blast: hot particles of different u around the centre of a cold lattice.
     fn blast(hot_bin_factor: f64) -> Simulation<2> {
+        blast_with(HydroOptions { individual: true, hot_bin_factor, ..HydroOptions::default() })
+    }
+
+    fn blast_with(opts: HydroOptions) -> Simulation<2> {
         let u = |_, p: [f64; 2]| {
             let r2 = (p[0] - 0.5).powi(2) + (p[1] - 0.5).powi(2);
             if r2 < 0.02 {
@@ -502,8 +519,37 @@ mod tests {
                 1e-4
             }
         };
-        let opts = HydroOptions { individual: true, hot_bin_factor, ..HydroOptions::default() };
         lattice_2d(16, u, opts)
+    }
+
+    /// Largest relative change of the total energy over the sub-steps of the blast to t = 0.01
+    /// with individual steps and no hot bin, and the sub-steps' share of the global steps'
+    /// updates.
+    fn block_energy_drift(total_energy: bool) -> (f64, f64) {
+        let opts = HydroOptions {
+            individual: true,
+            hot_bin_factor: 0.0,
+            total_energy,
+            energy_factor: 0.0,
+            ..HydroOptions::default()
+        };
+        let mut sim = blast_with(opts);
+        sim.advance_blocks(0.01, u64::MAX).unwrap();
+        let e = |d: &crate::integrate::Diagnostics| d.kinetic + d.internal;
+        let e0 = e(&sim.log[0]);
+        let drift = sim.log.iter().map(|d| (e(d) - e0).abs() / e0).fold(0.0, f64::max);
+        (drift, sim.updates as f64 / (sim.steps as f64 * sim.pos.len() as f64))
+    }
+
+    #[test]
+    fn pairwise_exchange_conserves_energy_across_bins() {
+        let (total, share) = block_energy_drift(true);
+        let (internal, _) = block_energy_drift(false);
+        eprintln!("block steps: total-energy exchange {total:.3e}, internal {internal:.3e}");
+        assert!(share < 0.5, "the particles must sit in different bins (share {share:.2})");
+        assert!(total < 1e-12, "pairwise exchange: drift {total:.3e}");
+        // internal-energy kicks of neighbours in different bins do not cancel
+        assert!(internal > 1e-6, "internal-energy kicks: drift {internal:.3e}");
     }
 
     /// The bins of the hot particles (`u > u_hot`) that begin a step, after each of the first
