@@ -51,8 +51,8 @@ import numpy as np
 import sphkit
 
 #: ``--timesteps``: "individual" is ``sphkit.problems.INDIVIDUAL_SCHEME`` (total-energy kicks
-#: with the pairwise exchange, no energy criterion, no hot bin); "individual-internal" the block steps with the library's defaults
-#: (internal-energy kicks and the energy criterion).
+#: with the pairwise exchange, no energy criterion, no hot bin); "individual-internal" the block
+#: steps with the library's defaults (internal-energy kicks, the energy criterion, the hot bin).
 SCHEMES = {
     "global": {"timesteps": "global"},
     "individual": sphkit.problems.INDIVIDUAL_SCHEME,

@@ -30,7 +30,8 @@ ETA_2D = 3.0
 #: time bins (so the total energy is conserved to round-off and no shared hot bin is needed),
 #: and no internal-energy criterion (Courant and force criteria only). 3D Sedov 64^3 to
 #: t = 0.1: 8.0 M particle updates, energy error -4.7e-12 (internal-energy kicks with the
-#: energy criterion and the hot bin: 32.8 M, 5.8e-5). Pass it as ``sedov(..., **INDIVIDUAL_SCHEME)``.
+#: energy criterion and the hot bin: 32.8 M, 5.8e-5). Pass it as
+#: ``sedov(..., **INDIVIDUAL_SCHEME)``.
 INDIVIDUAL_SCHEME = {
     "timesteps": "individual",
     "total_energy": True,

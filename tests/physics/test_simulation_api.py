@@ -115,6 +115,21 @@ def test_mass_conserved_exactly():
     assert total[0] == pytest.approx(m0.sum(), rel=1e-14)
 
 
+def test_scheme_defaults_reach_the_core(monkeypatch):
+    """The core runs ``SCHEME_DEFAULTS`` for the options not given (the constructor passes
+    every option; a restart does too, so defaults of the core's own would change a restarted
+    run): a changed default acts like the option given. On a uniform lattice at rest only the
+    Courant limit binds."""
+    x = (np.arange(50) + 0.5) / 50
+
+    def dt(**kw):
+        return sphkit.Simulation(x, None, 1.0 / 50, 1.0, boxsize=1.0, **kw).dt
+
+    default = dt()
+    monkeypatch.setitem(SCHEME_DEFAULTS, "courant", 0.15)
+    assert dt() == dt(courant=0.15) == pytest.approx(0.5 * default, rel=1e-12)
+
+
 def test_scheme_options_reach_the_core():
     """h = eta m / rho (1D); on a uniform lattice at rest only the Courant limit binds."""
     assert small_tube().scheme == SCHEME_DEFAULTS

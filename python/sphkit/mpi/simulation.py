@@ -86,9 +86,9 @@ class Simulation:
         self.comm = MPI.COMM_WORLD if comm is None else comm
         pos = as_points(pos, "pos")
         n, dim = pos.shape
-        options, self.scheme = scheme_options(kernel, scheme)
+        _, self.scheme = scheme_options(kernel, scheme)
         self._check_scheme()
-        self._opts = _core_options(options)
+        self._opts = _core_options(self.scheme)
         _core.check_scheme(self._opts)
         self.dim, self.kernel = dim, kernel
         self.boxsize = as_boxsize(boxsize, dim)

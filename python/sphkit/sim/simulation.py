@@ -37,7 +37,7 @@ SCHEME_DEFAULTS = {
     "corrector_iterations": 0,  # at most this many re-evaluations per step (0 = off)
     "timesteps": "global",  # "global": one step for all; "individual": block steps (bins)
     "dt_max": float("inf"),  # longest individual step (inf: up to the next output time)
-    "hot_bin_factor": 0.3,  # individual steps: u > this * mean u share one bin (0 = off)
+    "hot_bin_factor": 0.3,  # internal-energy block steps: u > this * mean u share a bin (0 = off)
     "total_energy": False,  # kick e = u + v^2/2 with de/dt: global steps conserve E exactly
     "ordered_sums": False,  # neighbour sums in id order: bitwise sphkit.mpi's on any ranks
 }
@@ -99,8 +99,9 @@ class Simulation:
         n, dim = pos.shape
         self.dim = dim
         self.kernel = kernel
-        options, self.scheme = scheme_options(kernel, scheme)
-        options = _core_options(options)
+        _, self.scheme = scheme_options(kernel, scheme)
+        # every option, defaults included: the core runs SCHEME_DEFAULTS, not defaults of its own
+        options = _core_options(self.scheme)
         self.boxsize = as_boxsize(boxsize, dim)
         self.origin = _origin(origin, dim)
         vel = np.zeros_like(pos) if vel is None else as_points(vel, "vel", dim=dim)

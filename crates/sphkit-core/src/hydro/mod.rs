@@ -146,9 +146,10 @@ pub struct HydroOptions {
     pub individual: bool,
     /// Longest step of individual time steps (default infinite: the time to the next output).
     pub dt_max: f64,
-    /// Individual time steps: the particles with `u > hot_bin_factor * u_mean` share one time
-    /// bin, the deepest that any of them needs (default 0.3; 0 turns it off, leaving them the
-    /// limiter's factor 4 between neighbours).
+    /// Individual time steps with internal-energy kicks: the particles with
+    /// `u > hot_bin_factor * u_mean` share one time bin, the deepest that any of them needs
+    /// (default 0.3; 0 turns it off, leaving them the limiter's factor 4 between neighbours).
+    /// Total-energy kicks do not need it (their pairwise exchange conserves the energy).
     pub hot_bin_factor: f64,
     /// Kick the total energy `e = u + v^2 / 2` with `de/dt = du/dt + v . a` (Monaghan 1997,
     /// J. Comput. Phys. 136, 298) and set `u = e - v^2 / 2`, instead of kicking u with du/dt

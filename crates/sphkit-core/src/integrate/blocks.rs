@@ -153,8 +153,9 @@ impl<const D: usize> Simulation<D> {
         let dts = self.particle_timesteps();
         self.blocks.u_floor = self.energy_floor();
         let hot_factor = self.opts.hot_bin_factor;
-        self.blocks.u_hot =
-            if hot_factor > 0.0 { hot_factor * self.mean_u() } else { f64::INFINITY };
+        // the total-energy kicks' pairwise exchange conserves the energy without it
+        let shared = hot_factor > 0.0 && !self.opts.total_energy;
+        self.blocks.u_hot = if shared { hot_factor * self.mean_u() } else { f64::INFINITY };
         self.blocks.tree_volume = self.tree.leaf_volume();
         let mut bins: Vec<u8> = dts.iter().map(|&dt| time_bin(dt, length).max(top)).collect();
         self.limit_bins(&mut bins)?;
