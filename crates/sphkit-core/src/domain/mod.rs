@@ -227,7 +227,7 @@ pub fn force_pass<const D: usize>(
             sound: &sound,
             alpha: &alpha_eff,
         };
-        force_loop::<K, D>(&tree, &input, opts, &node_reach, Some(&owned), None, Some(&id))
+        force_loop::<K, D>(&tree, &input, opts, &node_reach, Some(&owned), None, Some(&id), None).0
     });
     let perm = invert(&perm);
     Ok(ForcePass {

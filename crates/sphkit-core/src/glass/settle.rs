@@ -112,7 +112,7 @@ pub fn settle<K: Kernel, const D: usize>(
             sound: &unit,
             alpha: &no_alpha,
         };
-        let acc = force_loop::<K, D>(&tree, &input, &fopts, &reach, None, None, None);
+        let acc = force_loop::<K, D>(&tree, &input, &fopts, &reach, None, None, None, None).0;
         let residual = (0..n)
             .map(|i| acc[i].acc.iter().map(|a| a * a).sum::<f64>() * (h[i] / c2[i]).powi(2))
             .sum::<f64>();

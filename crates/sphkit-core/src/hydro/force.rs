@@ -170,23 +170,11 @@ fn pair<K: Kernel, const D: usize>(
 /// not); the others' entries stay zero. With `limiter`, the neighbour bins of the time-step
 /// limiter are gathered too. With `order` (a unique key per particle), each particle sums its
 /// pairs in the order of its neighbours' keys, so the results do not depend on the tree (see
-/// [`super::density::density_loop`]).
-pub fn force_loop<K: Kernel, const D: usize>(
-    tree: &KdTree<D>,
-    input: &ForceInput<'_, D>,
-    opts: &HydroOptions,
-    node_reach: &[f64],
-    active: Option<&[bool]>,
-    limiter: Option<&BinLimiter<'_>>,
-    order: Option<&[u32]>,
-) -> Vec<ForceOut<D>> {
-    force_loop_exchange::<K, D>(tree, input, opts, node_reach, active, limiter, order, None).0
-}
-
-/// [`force_loop`] with the pairwise energy exchange of individual time steps: each computed
-/// particle's [`ForceOut::exchange`], and the ledger of what the others receive, in leaf order.
+/// [`super::density::density_loop`]). With an `exchange` (individual steps with total-energy
+/// kicks), each computed particle's [`ForceOut::exchange`] and the ledger of what the others
+/// receive, in leaf order (else empty).
 #[allow(clippy::too_many_arguments)]
-pub fn force_loop_exchange<K: Kernel, const D: usize>(
+pub fn force_loop<K: Kernel, const D: usize>(
     tree: &KdTree<D>,
     input: &ForceInput<'_, D>,
     opts: &HydroOptions,

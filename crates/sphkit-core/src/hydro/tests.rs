@@ -64,8 +64,9 @@ fn active_subsets_equal_the_full_loops() {
     };
     let reach = tree.node_max(&h);
     let o = HydroOptions::default();
-    let full = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, None, None, None);
-    let part = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, Some(&active), None, None);
+    let full = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, None, None, None, None).0;
+    let part =
+        force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, Some(&active), None, None, None).0;
     for i in 0..n {
         if active[i] {
             assert_eq!(part[i].acc, full[i].acc, "acc {i}");
@@ -127,7 +128,7 @@ fn cloud_forces(u_caller: &[f64], pe: bool) -> CloudForces {
         ..HydroOptions::default()
     };
     let reach = tree.node_max(&h);
-    let f = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, None, None, None);
+    let f = force_loop::<CubicSpline, 3>(&tree, &input, &o, &reach, None, None, None, None).0;
     let acc = f.iter().map(|f| f.acc).collect();
     let dudt = f.iter().map(|f| f.dudt).collect();
     CloudForces { mass, vel, acc, dudt }

@@ -7,7 +7,7 @@ use crate::error::{Result, SphError};
 use crate::hydro::density::density_loop;
 use crate::hydro::density::DensityOut;
 use crate::hydro::exchange::{apply_ledger, Exchange};
-use crate::hydro::force::{force_loop_exchange, BinLimiter, ForceInput};
+use crate::hydro::force::{force_loop, BinLimiter, ForceInput};
 use crate::hydro::viscosity::switch_rate;
 use crate::hydro::{derived, Formulation, Switch};
 use crate::kernel::{with_kernel, Kernel};
@@ -187,7 +187,7 @@ impl<const D: usize> Simulation<D> {
             sound: &self.sound,
             alpha: &alpha_eff,
         };
-        let (forces, ledger) = force_loop_exchange::<K, D>(
+        let (forces, ledger) = force_loop::<K, D>(
             &self.tree,
             &input,
             &self.opts,
