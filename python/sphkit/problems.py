@@ -32,12 +32,7 @@ ETA_2D = 3.0
 #: t = 0.1: 8.0 M particle updates, energy error -4.7e-12 (internal-energy kicks with the
 #: energy criterion and the hot bin: 32.8 M, 5.8e-5). Pass it as
 #: ``sedov(..., **INDIVIDUAL_SCHEME)``.
-INDIVIDUAL_SCHEME = {
-    "timesteps": "individual",
-    "total_energy": True,
-    "energy_factor": 0.0,
-    "hot_bin_factor": 0.0,
-}
+INDIVIDUAL_SCHEME = {"timesteps": "individual", "total_energy": True, "energy_factor": 0.0}
 
 #: The formulation of the problems with contact discontinuities (square, Kelvin-Helmholtz):
 #: pressure-energy SPH (Hopkins 2013), whose pressure is smooth across a contact, so that no

@@ -30,6 +30,21 @@ impl Exchange<'_> {
     }
 }
 
+// de_ij/dt = du_ij/dt + v_i . a_ij, a_ij = -f_ij rhat: the pair's term of the total energy
+// equation (Monaghan 1997, J. Comput. Phys. 136, 298)
+/// Pair (i, j)'s term of de_i/dt from its terms of du_i/dt and of the acceleration.
+#[inline(always)]
+pub fn pair_energy_rate<const D: usize>(
+    dudt: f64,
+    f: f64,
+    v_i: &[f64; D],
+    dx: &[f64; D],
+    r: f64,
+) -> f64 {
+    let v_dx: f64 = (0..D).map(|a| v_i[a] * dx[a]).sum();
+    dudt - f * v_dx / r
+}
+
 /// Energies given to the neighbours that are not evaluated: `(j, energy per unit mass)`, in
 /// the order of the evaluated particles and their neighbour visits.
 pub type Ledger = Vec<(u32, f64)>;
@@ -57,5 +72,7 @@ mod tests {
         let mut u = [1.0, 2.0, 3.0];
         apply_ledger(&mut u, &[vec![(2, 0.5)], vec![(0, -1.0), (2, 0.25)]]);
         assert_eq!(u, [0.0, 2.0, 3.75]);
+        // v_i . a_ij with a_ij = -f rhat: 2 * (-1.5) along x, plus du/dt
+        assert_eq!(pair_energy_rate(0.25, 1.5, &[2.0, 7.0], &[3.0, 0.0], 3.0), 0.25 - 3.0);
     }
 }

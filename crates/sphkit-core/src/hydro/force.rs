@@ -4,7 +4,7 @@
 //! Each pair's contributions to i and to j are computed from the same numbers in opposite
 //! order, so they are exactly opposite and linear momentum is conserved to round-off.
 
-use super::exchange::{Exchange, Ledger};
+use super::exchange::{pair_energy_rate, Exchange, Ledger};
 use super::pressure_energy::{pair_term, Smoothed};
 use super::viscosity::{conduction_limit, conduction_speed, viscous_pi};
 use super::HydroOptions;
@@ -103,7 +103,7 @@ impl BinLimiter<'_> {
     }
 }
 
-/// What particle j adds to particle i; returns the pair's term of de_i/dt = du_i/dt + v_i . a_i.
+/// What particle j adds to particle i; returns its terms `(du_ij/dt, f_ij)`, `a_ij = -f_ij rhat`.
 #[inline(always)]
 fn pair<K: Kernel, const D: usize>(
     p: &ForceInput<'_, D>,
@@ -113,16 +113,15 @@ fn pair<K: Kernel, const D: usize>(
     dx: &[f64; D],
     r: f64,
     out: &mut ForceOut<D>,
-) -> f64 {
+) -> (f64, f64) {
     let (hi, hj) = (p.h[i], p.h[j]);
     // F = dW/dr, zero outside each particle's own support
     let fi = if r < K::SUPPORT * hi { K::dw::<D>(r, hi) } else { 0.0 };
     let fj = if r < K::SUPPORT * hj { K::dw::<D>(r, hj) } else { 0.0 };
     let rinv = 1.0 / r;
-    let (mut w, mut vi_dx) = (0.0, 0.0);
+    let mut w = 0.0;
     for a in 0..D {
         w += (p.vel[i][a] - p.vel[j][a]) * dx[a];
-        vi_dx += p.vel[i][a] * dx[a];
     }
     w *= rinv; // w_ij = v_ij . rhat
     let m_j = p.mass[j];
@@ -160,8 +159,7 @@ fn pair<K: Kernel, const D: usize>(
     // signal velocity for the time step: (c_i + c_j)/2 - beta min(w, 0)   (Monaghan 1997)
     let v_sig = 0.5 * (p.sound[i] + p.sound[j]) - o.beta * w.min(0.0);
     out.v_sig = out.v_sig.max(v_sig);
-    // de_ij = m_j (du_ij/dt + v_i . a_ij): the pair term of the total energy equation (Monaghan 1997)
-    m_j * (dudt - scalar * vi_dx * rinv)
+    (m_j * dudt, m_j * scalar)
 }
 
 /// Accelerations, du/dt and signal velocities of every particle (tree order).
@@ -213,13 +211,15 @@ pub fn force_loop<K: Kernel, const D: usize>(
                     o.v_sig = input.sound[i];
                     let mut visit = |j: usize, r2: f64| {
                         let dx = metric.separation(x, &pts[j]);
-                        let de = pair::<K, D>(input, opts, i, j, &dx, r2.sqrt(), o);
+                        let r = r2.sqrt();
+                        let (dudt, f) = pair::<K, D>(input, opts, i, j, &dx, r, o);
                         if let Some(l) = limiter {
                             l.visit(i, j, &mut o.deepest);
                         }
                         if let Some(ex) = exchange {
                             // the energy of the pair's interval: to i, and from j if j sleeps
-                            let de = de * ex.interval(i, j);
+                            let de = pair_energy_rate(dudt, f, &input.vel[i], &dx, r)
+                                * ex.interval(i, j);
                             o.exchange += de;
                             if !is_active(j) {
                                 ledger.push((j as u32, -input.mass[i] / input.mass[j] * de));
