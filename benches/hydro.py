@@ -3,8 +3,8 @@ gamma = 5/3, default scheme, cubic spline) on n^3 lattices, run to ``--t-end``.
 
 Run it (from the repository root)::
 
-    ./dev bench hydro --n 32 64                  # 32^3 (~1.5 min on 2 cores) and 64^3 (~15+ min)
-    ./dev bench hydro --n 64 --timesteps individual   # block time steps (INDIVIDUAL_SCHEME)
+    ./dev bench hydro --n 32 64                  # individual steps (the default), 32^3 and 64^3
+    ./dev bench hydro --n 32 --timesteps global  # the global step (GLOBAL_SCHEME; 64^3: ~25 min)
     ./dev bench hydro --n 32 --t-end 0.05
     .venv/bin/python benches/hydro.py --n 32 64 --t-end 0.1
 
@@ -50,13 +50,15 @@ import numpy as np
 
 import sphkit
 
-#: ``--timesteps``: "individual" is ``sphkit.problems.INDIVIDUAL_SCHEME`` (total-energy kicks
-#: with the pairwise exchange, no energy criterion, no hot bin); "individual-internal" the block
-#: steps with the library's defaults (internal-energy kicks, the energy criterion, the hot bin).
+#: ``--timesteps``: "individual" is the library's default, ``sphkit.problems.INDIVIDUAL_SCHEME``
+#: (total-energy kicks with the pairwise exchange, no energy criterion, no hot bin); "global"
+#: ``sphkit.problems.GLOBAL_SCHEME`` (one step for all, internal-energy kicks, the energy
+#: criterion); "individual-internal" block steps with internal-energy kicks, the energy
+#: criterion and the hot bin.
 SCHEMES = {
-    "global": {"timesteps": "global"},
+    "global": sphkit.problems.GLOBAL_SCHEME,
     "individual": sphkit.problems.INDIVIDUAL_SCHEME,
-    "individual-internal": {"timesteps": "individual"},
+    "individual-internal": {**sphkit.problems.GLOBAL_SCHEME, "timesteps": "individual"},
 }
 
 BINS = 50
@@ -82,7 +84,7 @@ def peak_radius(pos: np.ndarray, rho: np.ndarray) -> float:
 
 
 def run_case(
-    n: int, t_end: float, progress: bool, timesteps: str = "global", segments: int = 1
+    n: int, t_end: float, progress: bool, timesteps: str = "individual", segments: int = 1
 ) -> dict:
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
@@ -146,8 +148,8 @@ def main(argv=None) -> None:
         "--timesteps",
         nargs="+",
         choices=list(SCHEMES),
-        default=["global"],
-        help="time-step schemes to run (default global)",
+        default=["individual"],
+        help="time-step schemes to run (default individual, the library's default)",
     )
     parser.add_argument(
         "--segments",

@@ -99,6 +99,9 @@ n = 12
 [scheme]
 kernel = "cubic_spline"
 ordered_sums = true
+timesteps = "global"
+total_energy = false
+energy_factor = 0.1
 
 [run]
 t_end = 0.002
@@ -147,6 +150,24 @@ def test_sphkit_run_on_2_ranks_writes_the_serial_snapshots(tmp_path):
     assert sorted((runs[2] / "restart").glob("restart_*.h5"))
 
 
+def test_sphkit_run_on_ranks_fills_in_the_mpi_scheme(tmp_path):
+    """A parameter file that leaves the time stepping out runs on ranks with sphkit.mpi's
+    defaults (global steps), not the serial default that sphkit.mpi refuses."""
+    import tomllib
+
+    out = tmp_path / "out"
+    params = tmp_path / "sedov.toml"
+    text = PARAMS.format(out=out).replace("t_end = 0.002", "t_end = 0.001")
+    for line in ('timesteps = "global"\n', "total_energy = false\n", "energy_factor = 0.1\n"):
+        text = text.replace(line, "")
+    params.write_text(text)
+    done = sphkit_run(params, 2)
+    assert done.returncode == 0, done.stderr[-3000:]
+    used = tomllib.loads((out / "used_parameters.toml").read_text())["scheme"]
+    scheme = (used["timesteps"], used["total_energy"], used["energy_factor"])
+    assert scheme == ("global", False, 0.1)
+
+
 def test_a_bad_parameter_file_fails_on_every_rank_without_hanging(tmp_path):
     params = tmp_path / "bad.toml"
     params.write_text(PARAMS.format(out="/proc/no-such-place"))
@@ -159,6 +180,12 @@ def test_bad_input_is_refused_before_any_work():
     from sphkit import mpi
 
     pos = np.random.default_rng(0).random((200, 3))
+    # the options not given are sphkit.mpi's (global steps), not the serial default
+    sim = mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0)
+    assert sim.scheme["timesteps"] == "global" and sim.scheme["total_energy"] is False
+    assert sphkit.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0).scheme["timesteps"] == (
+        "individual"
+    )
     with pytest.raises(ValueError, match="timesteps"):
         mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, timesteps="individual")
     with pytest.raises(ValueError, match="corrector_iterations"):

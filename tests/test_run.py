@@ -53,6 +53,10 @@ keep = 3
 """
 
 
+#: Overrides for the global step with internal-energy kicks (sphkit.problems.GLOBAL_SCHEME)
+GLOBAL = ['scheme.timesteps="global"', "scheme.total_energy=false", "scheme.energy_factor=0.1"]
+
+
 def copy_example(path: Path, dest: Path) -> Path:
     folder = dest / path.parent.name
     folder.mkdir(parents=True, exist_ok=True)
@@ -117,8 +121,12 @@ def test_statistics_log_and_snapshot_times(tmp_path):
 def test_statistics_of_individual_timesteps(tmp_path):
     """With block steps, ``active`` counts the particles updated in each sub-step and ``bins``
     the particles in each time bin (all of them, in more than one bin once the blast runs)."""
-    (tmp_path / "p.toml").write_text(SEDOV2D)
-    result = Runner(tmp_path / "p.toml", ['scheme.timesteps="individual"'], progress=False).run()
+    # the default scheme; to t = 0.01 every particle's own step is longer than the snapshot
+    # interval, so all share bin 0: a longer run, snapshots further apart
+    params = SEDOV2D.replace("t_end = 0.01", "t_end = 0.04").replace("= 0.0025", "= 0.01")
+    (tmp_path / "p.toml").write_text(params)
+    result = Runner(tmp_path / "p.toml", progress=False).run()
+    assert result.sim.scheme["timesteps"] == "individual"
     sim = result.sim
     with open(result.output / "statistics.csv") as f:
         rows = list(csv.DictReader(f))
@@ -138,17 +146,17 @@ def no_wall(path: Path) -> list[dict]:
 
 
 def test_interrupted_and_restarted_run_is_bitwise_identical(tmp_path):
-    """SIGINT after 7 steps, then --restart: every snapshot and the statistics (but the wall
-    clock column) equal the uninterrupted run's byte for byte."""
+    """Global steps: SIGINT after 7 steps, then --restart: every snapshot and the statistics
+    (but the wall clock column) equal the uninterrupted run's byte for byte."""
     a, b = tmp_path / "a", tmp_path / "b"
     for d in (a, b):
         d.mkdir()
         (d / "p.toml").write_text(SEDOV2D.replace("1e-9", "1e9"))
-    Runner(a / "p.toml", progress=False).run()
-    stopped = Runner(b / "p.toml", progress=False, stop_after_steps=7).run()
+    Runner(a / "p.toml", GLOBAL, progress=False).run()
+    stopped = Runner(b / "p.toml", GLOBAL, progress=False, stop_after_steps=7).run()
     assert stopped.stopped_by == signal.SIGINT and stopped.sim.steps == 7
     assert len(stopped.snapshots) == 1  # t = 0 only
-    resumed = Runner(b / "p.toml", restart=True, progress=False).run()
+    resumed = Runner(b / "p.toml", GLOBAL, restart=True, progress=False).run()
     assert resumed.sim.steps > 7 and resumed.sim.time == 0.01
     names = sorted(p.name for p in (a / "out").glob("snapshot_*.hdf5"))
     assert names == sorted(p.name for p in (b / "out").glob("snapshot_*.hdf5")) and len(names) == 5
@@ -297,10 +305,12 @@ def test_restart_with_individual_timesteps_is_bitwise_identical(tmp_path, formul
     over = ['scheme.timesteps="individual"']
     params = SEDOV2D.replace("1e-9", "1e9")
     if formulation == "total_energy":
-        # without the energy criterion the steps are longer: a longer run, snapshots further apart
-        over += ["scheme.total_energy=true", "scheme.energy_factor=0.0"]
+        # the default scheme: without the energy criterion the steps are longer, so a longer
+        # run with snapshots further apart
         params = params.replace("t_end = 0.01", "t_end = 0.04").replace("= 0.0025", "= 0.01")
     else:
+        # internal-energy kicks with the energy criterion (and the hot bin)
+        over += ["scheme.total_energy=false", "scheme.energy_factor=0.1"]
         over.append(f'scheme.formulation="{formulation}"')
     for d in (a, b):
         d.mkdir()

@@ -18,6 +18,7 @@ import numpy as np
 from . import exact, ics
 from .kernels import Kernel
 from .sim import Simulation
+from .sim.simulation import GLOBAL_SCHEME as GLOBAL_SCHEME  # re-exported
 
 #: The 2D problems' kernel and eta (28 neighbours): on a glass settled into this kernel's
 #: force equilibrium a gas at rest stays at rest to 1e-3 of its sound speed, and the density
@@ -25,13 +26,13 @@ from .sim import Simulation
 KERNEL_2D = "quintic"
 ETA_2D = 3.0
 
-#: Individual time steps as the 3D Sedov benchmark runs them: total-energy kicks, with which
-#: the force loop books each pair's energy exchange once for both neighbours whatever their
-#: time bins (so the total energy is conserved to round-off and no shared hot bin is needed),
-#: and no internal-energy criterion (Courant and force criteria only). 3D Sedov 64^3 to
-#: t = 0.1: 8.0 M particle updates, energy error -4.7e-12 (internal-energy kicks with the
-#: energy criterion and the hot bin: 32.8 M, 5.8e-5). Pass it as
-#: ``sedov(..., **INDIVIDUAL_SCHEME)``.
+#: Individual time steps as the library runs them by default (:data:`sphkit.sim.SCHEME_DEFAULTS`):
+#: total-energy kicks, with which the force loop books each pair's energy exchange once for
+#: both neighbours whatever their time bins (so the total energy is conserved to round-off and
+#: no shared hot bin is needed), and no internal-energy criterion (Courant and force criteria
+#: only). 3D Sedov 64^3 to t = 0.1: 8.0 M particle updates, energy error -4.7e-12
+#: (internal-energy kicks with the energy criterion and the hot bin: 32.8 M, 5.8e-5). The
+#: global-step scheme is ``GLOBAL_SCHEME`` (``sedov(..., **GLOBAL_SCHEME)``).
 INDIVIDUAL_SCHEME = {"timesteps": "individual", "total_energy": True, "energy_factor": 0.0}
 
 #: The formulation of the problems with contact discontinuities (square, Kelvin-Helmholtz):

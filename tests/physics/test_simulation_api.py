@@ -18,6 +18,9 @@ import pytest
 import sphkit
 from sphkit.sim import SCHEME_DEFAULTS
 
+#: The global step with internal-energy kicks (the default is individual steps)
+GLOBAL = sphkit.problems.GLOBAL_SCHEME
+
 FIELD_KEYS = {
     "pos", "vel", "acc", "mass", "rho", "u", "P", "h", "cs", "alpha", "omega", "div_v", "dudt",
     "neighbours",
@@ -36,7 +39,8 @@ def small_tube(n=64, **kw):
 
 
 def test_step_run_and_counters():
-    sim = small_tube()
+    """The global step: ``step()`` moves every particle by ``dt``."""
+    sim = small_tube(**GLOBAL)
     assert (sim.time, sim.steps, sim.updates, sim.n, sim.dim) == (0.0, 0, 0, 64, 1)
     dt = sim.dt
     assert 0 < dt < np.inf
@@ -50,6 +54,24 @@ def test_step_run_and_counters():
     assert sim.updates == sim.n * sim.steps
     steps = sim.steps
     sim.run(0.05, progress=False)  # t_end == time: nothing to do
+    assert sim.steps == steps
+    sim.run(0.06, progress=False, max_steps=1)
+    assert sim.steps == steps + 1
+
+
+def test_substeps_and_counters_of_individual_steps():
+    """The default, individual steps: ``step()`` is one sub-step, which updates only the
+    particles whose step ends; ``run`` lands on t_end."""
+    sim = small_tube()
+    assert sim.scheme["timesteps"] == "individual"
+    sim.step(dt_max=0.01)  # a segment to t = 0.01 at most, its first sub-step
+    assert sim.steps == 1 and 0 < sim.updates <= sim.n and 0 < sim.time <= 0.01
+    sim.run(0.05, progress=False)
+    assert sim.time == 0.05
+    print(f"\nsmall tube to t = 0.05: {sim.updates} updates in {sim.steps} sub-steps")
+    assert sim.updates < sim.n * sim.steps  # not every particle in every sub-step
+    steps = sim.steps
+    sim.run(0.05, progress=False)
     assert sim.steps == steps
     sim.run(0.06, progress=False, max_steps=1)
     assert sim.steps == steps + 1
@@ -435,12 +457,12 @@ def test_total_energy_kicks_sedov_16_global():
 
 
 def test_total_energy_kicks_sod_1d():
-    """1D Sod n = 400 to t = 0.2: total-energy kicks keep L1(rho) within 2 % of the
+    """1D Sod n = 400 to t = 0.2, global steps: total-energy kicks keep L1(rho) within 2 % of the
     internal-energy kicks' (measured n = 800: 0.002964 against 0.002971) and conserve the
     energy to round-off (6.8e-15 against -4.5e-8)."""
     l1, energy = {}, {}
     for total in (False, True):
-        sim = sphkit.problems.sod(dim=1, n=400, total_energy=total)
+        sim = sphkit.problems.sod(dim=1, n=400, **{**GLOBAL, "total_energy": total})
         sim.run(0.2, progress=False)
         f, tot = sim.fields(), sim.diagnostics()["total"]
         x = f["pos"][:, 0]

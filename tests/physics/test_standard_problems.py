@@ -17,7 +17,8 @@ printed (``pytest -s``).
   density-energy SPH the settled start is in force equilibrium (rms |a| 100 times below the
   unsettled one's).
 - Kelvin-Helmholtz, n = 32: the set-up (mass of the profile, the seed's mode amplitude
-  M(0) = 0.01, the pressure balance) and a short run that stays finite and conserves momentum.
+  M(0) = 0.01, the pressure balance) and a short run that stays finite and conserves energy
+  (and momentum: to 1e-4 with the default individual steps, to round-off with global ones).
 """
 
 import functools
@@ -129,7 +130,26 @@ def test_kelvin_helmholtz_set_up_and_short_run():
     print(f"\nKH n = 32: M(0) = {m0:.5f}, L1(rho - profile) = {err:.4f}")
     assert err < 0.05
     sim.run(0.2, progress=False)
-    f = sim.fields()
-    d = sim.diagnostics()
+    drift, energy = kh_conservation(sim)
+    # the default, individual steps: a pair in two bins exchanges momentum over two different
+    # steps, so momentum drifts a little (measured 1.3e-5); the total energy is conserved
+    print(f"individual steps to t = 0.2: momentum {drift:.2e}, energy {energy:.2e}")
+    assert drift < 1e-4
+    assert energy < 1e-10
+    # the global step conserves momentum to round-off
+    sim = sphkit.problems.kelvin_helmholtz(32, **sphkit.problems.GLOBAL_SCHEME)
+    sim.run(0.05, progress=False)
+    drift, _ = kh_conservation(sim)
+    print(f"global steps to t = 0.05: momentum {drift:.2e}")
+    assert drift < 1e-12
+
+
+def kh_conservation(sim) -> tuple[float, float]:
+    """Largest change of momentum over the steps relative to sum m |v|, and of the total
+    energy relative to its start."""
+    f, d = sim.fields(), sim.diagnostics()
     assert np.all(np.isfinite(f["vel"]))
-    assert np.max(np.abs(d["momentum"][:, :2] - d["momentum"][0, :2])) < 1e-12
+    scale = np.sum(f["mass"] * np.linalg.norm(f["vel"], axis=1))
+    drift = np.max(np.abs(d["momentum"] - d["momentum"][0])) / scale
+    e = d["kinetic"] + d["internal"]
+    return float(drift), float(np.max(np.abs(e - e[0])) / e[0])

@@ -20,6 +20,7 @@ from mpi4py import MPI
 from .. import _core
 from .._validate import as_boxsize, as_points, per_particle
 from ..sim.simulation import (
+    GLOBAL_SCHEME,
     SCHEME_DEFAULTS,
     _check_inside,
     _core_options,
@@ -29,8 +30,13 @@ from ..sim.simulation import (
 from . import decompose, exchange
 from .reduce import exact_sum
 
+#: The options of ``sphkit.mpi.Simulation`` and of ``mpiexec sphkit run`` that a caller or a
+#: parameter file leaves out: global time steps with internal-energy kicks
+#: (:data:`sphkit.sim.simulation.GLOBAL_SCHEME`), the only scheme on ranks so far.
+MPI_SCHEME = GLOBAL_SCHEME
+
 #: Halo reach of the density loop, in units of the largest support of a rank's particles
-#: (the loop searches 1.12 supports; a particle whose h grows further makes the halo grow).
+#: (the loop searches 1.06 supports; a particle whose h grows further makes the halo grow).
 DENSITY_MARGIN = 1.3
 
 #: Wall-clock seconds of this rank, by part of the step: exchanges (halo, migration, the
@@ -65,8 +71,9 @@ class Simulation:
     """An SPH simulation decomposed over the ranks of ``comm``; the arguments of
     :class:`sphkit.Simulation` (every rank passes the same initial state) plus ``comm``.
 
-    Global time steps only (``timesteps="global"``), no corrector iterations yet.
-    ``fields()`` and ``diagnostics()`` gather to every rank.
+    Global time steps with internal-energy kicks only (the options not given come from
+    :data:`MPI_SCHEME`, not from the serial default of individual steps), no corrector
+    iterations yet. ``fields()`` and ``diagnostics()`` gather to every rank.
     """
 
     def __init__(
@@ -86,7 +93,9 @@ class Simulation:
         self.comm = MPI.COMM_WORLD if comm is None else comm
         pos = as_points(pos, "pos")
         n, dim = pos.shape
-        _, self.scheme = scheme_options(kernel, scheme)
+        # the options not given from MPI_SCHEME (the serial default, individual steps, is not
+        # supported on ranks yet)
+        _, self.scheme = scheme_options(kernel, {**MPI_SCHEME, **scheme})
         self._check_scheme()
         self._opts = _core_options(self.scheme)
         _core.check_scheme(self._opts)
@@ -187,10 +196,14 @@ class Simulation:
     def _check_scheme(self) -> None:
         if self.scheme["timesteps"] != "global":
             raise ValueError(
-                'timesteps: sphkit.mpi runs global time steps only (timesteps="global")'
+                'timesteps: sphkit.mpi runs global time steps only (timesteps="global"; '
+                "the serial default is individual steps)"
             )
         if self.scheme["total_energy"]:
-            raise ValueError("total_energy: not supported by sphkit.mpi yet (use false)")
+            raise ValueError(
+                "total_energy: not supported by sphkit.mpi yet (use false; the serial default "
+                "is true)"
+            )
         if self.scheme["corrector_iterations"]:
             raise ValueError("corrector_iterations: not supported by sphkit.mpi yet (use 0)")
 

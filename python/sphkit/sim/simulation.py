@@ -14,7 +14,9 @@ from .. import _core
 from .._validate import as_boxsize, as_points, per_particle
 from ..kernels import check_kernel_name
 
-#: Scheme options and their defaults (declared once here; the Rust core has the same values).
+#: Scheme options and their defaults (declared once here). The constructors pass every option
+#: to the core, so these act; the Rust core's own defaults (``HydroOptions::default``) are the
+#: global-step scheme of :data:`sphkit.problems.GLOBAL_SCHEME`, which its unit tests use.
 SCHEME_DEFAULTS = {
     "gamma": 5.0 / 3.0,  # adiabatic index of the ideal gas
     "formulation": "density_energy",  # or "pressure_energy" (Hopkins 2013)
@@ -31,16 +33,23 @@ SCHEME_DEFAULTS = {
     "conduction_limiter": True,  # conductivity alpha_u (1 - alpha_ij / alpha_max)
     "courant": 0.3,  # dt = C h_M / v_sig, h_M = h/2
     "force_factor": 0.25,  # dt = C_f sqrt(h_M / |a|)
-    "energy_factor": 0.1,  # dt = C_u (u + eps u_mean) / |du/dt| (0 = off)
+    "energy_factor": 0.0,  # dt = C_u (u + eps u_mean) / |du/dt| (0 = off; 0.1 with global steps)
     "energy_floor": 0.03,  # eps of the energy criterion
     "corrector_tol": 1e-3,  # re-evaluate forces while v, u predictions are off by more
     "corrector_iterations": 0,  # at most this many re-evaluations per step (0 = off)
-    "timesteps": "global",  # "global": one step for all; "individual": block steps (bins)
+    "timesteps": "individual",  # block steps (time bins); "global": one step for all
     "dt_max": float("inf"),  # longest individual step (inf: up to the next output time)
     "hot_bin_factor": 0.3,  # internal-energy block steps: u > this * mean u share a bin (0 = off)
-    "total_energy": False,  # kick e = u + v^2/2 with de/dt: global steps conserve E exactly
+    "total_energy": True,  # kick e = u + v^2/2: E conserved to round-off, any steps
     "ordered_sums": False,  # neighbour sums in id order: bitwise sphkit.mpi's on any ranks
 }
+
+#: The global time step with internal-energy kicks and the internal-energy criterion: the
+#: scheme before individual steps became the default (and ``sphkit.mpi``'s default, which runs
+#: no other yet). It conserves linear momentum to round-off; individual steps do not (a pair in
+#: two bins exchanges momentum over two different steps: Kelvin-Helmholtz n = 32 to t = 0.2,
+#: 1.3e-5 of sum m |v|), as in SWIFT and Gadget.
+GLOBAL_SCHEME = {"timesteps": "global", "total_energy": False, "energy_factor": 0.1}
 
 #: Allowed values of the string options.
 SCHEME_CHOICES = {

@@ -10,8 +10,11 @@ use crate::space::Metric;
 use crate::tree::{with_metric, KdTree, NearScan};
 use rayon::prelude::*;
 
-/// Cache radius, in units of the previous support radius.
-const CACHE_GROWTH: f64 = 1.12;
+/// Cache radius, in units of the previous support radius (the predicted h). A particle whose h
+/// grows past it gets a search of its own; none did on the 3D Sedov blast (32^3 to t = 0.1)
+/// with individual or global steps even at 1.03, and the cache's distances are a large part of
+/// the loop's cost (1.06 instead of 1.12: 72 instead of 81 entries per particle, 57 inside h).
+const CACHE_GROWTH: f64 = 1.06;
 
 /// What the density loop finds for one particle.
 #[derive(Debug, Clone, Copy, Default)]
