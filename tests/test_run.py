@@ -57,6 +57,10 @@ keep = 3
 GLOBAL = ['scheme.timesteps="global"', "scheme.total_energy=false", "scheme.energy_factor=0.1"]
 
 
+#: The same as a [scheme] section
+GLOBAL_TOML = '\n[scheme]\ntimesteps = "global"\ntotal_energy = false\nenergy_factor = 0.1\n'
+
+
 def copy_example(path: Path, dest: Path) -> Path:
     folder = dest / path.parent.name
     folder.mkdir(parents=True, exist_ok=True)
@@ -170,7 +174,8 @@ def test_sigterm_from_outside_then_restart(tmp_path):
     """A real signal from another process in the middle of a run: the run writes a restart file,
     says how to resume, exits 143; the restarted run ends bitwise equal to an uninterrupted one."""
     text = SEDOV2D.replace("n = 16", "n = 32").replace("1e-9", "1e9").replace("0.01", "0.02")
-    text = text.replace("interval = 0.0025", "interval = 0.01")
+    # global steps: enough of them (the default's individual steps take 3) to be interrupted
+    text = text.replace("interval = 0.0025", "interval = 0.01") + GLOBAL_TOML
     a, b = tmp_path / "a", tmp_path / "b"
     for d in (a, b):
         d.mkdir()
