@@ -7,8 +7,14 @@ the similarity solution.
   measured: 0.455, -0.8%). This is the slowest test of the folder (about a minute and a half
   on 2 cores).
 - 3D, 16^3 particles, t = 0.1: total energy (kinetic + internal) conserved to
-  ``ENERGY_RTOL`` = 2e-4 relative at every step (measured ~1e-4); linear momentum to round-off,
-  ``max_steps |sum m v| < MOMENTUM_RTOL sum m |v|`` (measured ~1e-16); mass exactly.
+  ``ENERGY_RTOL`` = 1e-10 relative at every step (the default scheme's total-energy kicks:
+  measured 4.7e-14; the global step with internal-energy kicks: ~1e-4); linear momentum to
+  round-off on the symmetric lattice, ``max_steps |sum m v| < MOMENTUM_RTOL sum m |v|``
+  (measured ~4e-16); mass exactly.
+- Momentum from a glass, where no symmetry helps: the default's individual steps integrate a
+  pair in two bins with two different steps, so ``|sum m v|`` stays below
+  ``MOMENTUM_GLASS_RTOL`` = 3e-3 of ``sum m |v|`` only (2D 32^2: measured 1.0e-3; the global
+  step: 8.6e-16).
 - 2D, 32^2 particles, t = 0.05: peak radius (refined) within 5% of the cylindrical shock radius
   (measured 0.2535, -1.8 %; bin centre 0.255. The peak is flat over two bins: without the
   velocity term of the conduction speed the bin centre was 0.245, -5.0 %, the refined 0.2499).
@@ -26,8 +32,9 @@ import pytest
 import sphkit
 
 RADIUS_RTOL = 0.05
-ENERGY_RTOL = 2e-4
+ENERGY_RTOL = 1e-10
 MOMENTUM_RTOL = 1e-12
+MOMENTUM_GLASS_RTOL = 3e-3
 BINS = 50
 R_MAX = 0.5  # the box is [-0.5, 0.5)^dim
 
@@ -96,6 +103,9 @@ def test_peak_density_at_shock_radius(dim, n, t_end, start):
         f"energy error {energy_error(sim):.2e}, momentum error {momentum_error(sim):.1e}"
     )
     assert abs(rel) <= RADIUS_RTOL
+    assert energy_error(sim) <= ENERGY_RTOL
+    bound = MOMENTUM_GLASS_RTOL if start == "glass" else MOMENTUM_RTOL
+    assert momentum_error(sim) <= bound
 
 
 def test_conservation_16cubed():
