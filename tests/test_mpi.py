@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import tomli_w
 
 import sphkit
 
@@ -99,10 +100,7 @@ n = 12
 [scheme]
 kernel = "cubic_spline"
 ordered_sums = true
-timesteps = "global"
-total_energy = false
-energy_factor = 0.1
-
+{scheme}
 [run]
 t_end = 0.002
 output_dir = "{out}"
@@ -111,6 +109,10 @@ output_dir = "{out}"
 interval = 0.001
 basename = "sedov"
 """
+
+
+#: sphkit.mpi's scheme spelled out, so that the serial run of PARAMS runs it too
+GLOBAL_KEYS = tomli_w.dumps(sphkit.problems.GLOBAL_SCHEME)
 
 
 def sphkit_run(params: Path, ranks: int | None) -> subprocess.CompletedProcess:
@@ -137,7 +139,7 @@ def test_sphkit_run_on_2_ranks_writes_the_serial_snapshots(tmp_path):
     for ranks in (None, 2):
         out = tmp_path / f"out_{ranks}"
         params = tmp_path / f"sedov_{ranks}.toml"
-        params.write_text(PARAMS.format(out=out))
+        params.write_text(PARAMS.format(out=out, scheme=GLOBAL_KEYS))
         done = sphkit_run(params, ranks)
         assert done.returncode == 0, done.stderr[-3000:]
         runs[ranks] = out
@@ -157,10 +159,7 @@ def test_sphkit_run_on_ranks_fills_in_the_mpi_scheme(tmp_path):
 
     out = tmp_path / "out"
     params = tmp_path / "sedov.toml"
-    text = PARAMS.format(out=out).replace("t_end = 0.002", "t_end = 0.001")
-    for line in ('timesteps = "global"\n', "total_energy = false\n", "energy_factor = 0.1\n"):
-        text = text.replace(line, "")
-    params.write_text(text)
+    params.write_text(PARAMS.format(out=out, scheme="").replace("t_end = 0.002", "t_end = 0.001"))
     done = sphkit_run(params, 2)
     assert done.returncode == 0, done.stderr[-3000:]
     used = tomllib.loads((out / "used_parameters.toml").read_text())["scheme"]
@@ -170,7 +169,7 @@ def test_sphkit_run_on_ranks_fills_in_the_mpi_scheme(tmp_path):
 
 def test_a_bad_parameter_file_fails_on_every_rank_without_hanging(tmp_path):
     params = tmp_path / "bad.toml"
-    params.write_text(PARAMS.format(out="/proc/no-such-place"))
+    params.write_text(PARAMS.format(out="/proc/no-such-place", scheme=GLOBAL_KEYS))
     done = sphkit_run(params, 2)
     assert done.returncode != 0
     assert "error" in done.stderr

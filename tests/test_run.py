@@ -16,6 +16,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+import tomli_w
 from cli_helper import cli
 
 import sphkit
@@ -53,12 +54,10 @@ keep = 3
 """
 
 
-#: Overrides for the global step with internal-energy kicks (sphkit.problems.GLOBAL_SCHEME)
-GLOBAL = ['scheme.timesteps="global"', "scheme.total_energy=false", "scheme.energy_factor=0.1"]
-
-
-#: The same as a [scheme] section
-GLOBAL_TOML = '\n[scheme]\ntimesteps = "global"\ntotal_energy = false\nenergy_factor = 0.1\n'
+#: The global step with internal-energy kicks (sphkit.problems.GLOBAL_SCHEME) as a [scheme]
+#: section and as command-line overrides
+GLOBAL_TOML = "\n" + tomli_w.dumps({"scheme": sphkit.problems.GLOBAL_SCHEME})
+GLOBAL = [f"scheme.{line.replace(' = ', '=')}" for line in GLOBAL_TOML.splitlines()[2:]]
 
 
 def copy_example(path: Path, dest: Path) -> Path:

@@ -2,7 +2,11 @@
 //! timed: a target for `perf` and for A/B comparisons of the loops (a checksum of the final
 //! state shows whether a change kept the results bit for bit).
 //!
-//! `cargo run --profile profiling -p sphkit-core --example hydro_profile -- [n] [t_end] [global]`
+//! `cargo run --profile profiling -p sphkit-core --example hydro_profile -- [n] [t_end] [global|ind] [from]`
+//!
+//! `global`: the core's default scheme (global steps); anything else: individual steps with
+//! total-energy kicks. With `from`, the run goes to t = `from` first and only the rest to
+//! `t_end` is timed and counted (late sub-steps, whose active particles are the shell's).
 //!
 //! Set-up as `sphkit.problems.sedov(dim=3, n)`: rho = 1 in the periodic unit box, E = 1 with
 //! cubic-spline weights over 2.5 lattice spacings about the centre, P = 1e-6 elsewhere.
@@ -10,7 +14,7 @@
 
 use sphkit_core::hydro::HydroOptions;
 use sphkit_core::integrate::{InitialState, Simulation};
-use sphkit_core::kernel::KernelKind;
+use sphkit_core::kernel::{CubicSpline, Kernel, KernelKind};
 use std::time::Instant;
 
 fn main() {
@@ -22,20 +26,12 @@ fn main() {
     let pos: Vec<[f64; 3]> = (0..n * n * n)
         .map(|k| [k % n, (k / n) % n, k / (n * n)].map(|i| (i as f64 + 0.5) * dx))
         .collect();
-    let shape = |q: f64| {
-        if q < 0.5 {
-            1.0 - 6.0 * q * q + 6.0 * q * q * q
-        } else if q < 1.0 {
-            2.0 * (1.0 - q).powi(3)
-        } else {
-            0.0
-        }
-    };
+    // the energy's weights: the cubic spline over 2.5 lattice spacings about the centre
     let w: Vec<f64> = pos
         .iter()
         .map(|p| {
             let r2: f64 = p.iter().map(|x| (x - 0.5) * (x - 0.5)).sum();
-            shape(r2.sqrt() / (2.5 * dx))
+            CubicSpline::w::<3>(r2.sqrt(), 2.5 * dx)
         })
         .collect();
     let (gamma, mass) = (5.0 / 3.0, dx * dx * dx);
@@ -70,33 +66,6 @@ fn main() {
         sim.steps = 0;
     }
     let t0 = Instant::now();
-    if std::env::var("COUNT").is_ok() {
-        // updates per particle (by id), sub-step by sub-step
-        let mut count = vec![0u64; sim.pos.len()];
-        while sim.advance_to(t_end, 1).unwrap() > 0 {
-            let b = &sim.blocks;
-            for i in 0..sim.pos.len() {
-                if b.ti_begin[i] == b.ti_now || !b.running {
-                    count[sim.id[i] as usize] += 1;
-                }
-            }
-        }
-        let mut rows: Vec<(f64, f64, u64)> = (0..sim.pos.len())
-            .map(|i| {
-                let r2: f64 = sim.pos[i].iter().map(|x| (x - 0.5) * (x - 0.5)).sum();
-                (r2.sqrt(), sim.u[i], count[sim.id[i] as usize])
-            })
-            .collect();
-        rows.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
-        let total: u64 = rows.iter().map(|r| r.2).sum();
-        for k in 0..20 {
-            let (lo, hi) = (k as f64 * 0.025, (k + 1) as f64 * 0.025);
-            let sel: Vec<_> = rows.iter().filter(|r| r.0 >= lo && r.0 < hi).collect();
-            let up: u64 = sel.iter().map(|r| r.2).sum();
-            let umean = sel.iter().map(|r| r.1).sum::<f64>() / sel.len().max(1) as f64;
-            println!("r {lo:.3}-{hi:.3}: {:6} particles, {:5.1} % of updates, {:7.1} per particle, u {umean:.3e}", sel.len(), 100.0 * up as f64 / total as f64, up as f64 / sel.len().max(1) as f64);
-        }
-    }
     sim.advance_to(t_end, u64::MAX).unwrap();
     let wall = t0.elapsed().as_secs_f64();
     let d = sim.diagnostics();
