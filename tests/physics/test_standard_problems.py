@@ -132,7 +132,7 @@ def test_kelvin_helmholtz_set_up_and_short_run():
     sim.run(0.2, progress=False)
     drift, energy = kh_conservation(sim)
     # the default, individual steps: a pair in two bins exchanges momentum over two different
-    # steps, so momentum drifts a little (measured 1.3e-5); the total energy is conserved
+    # steps, so momentum drifts a little (measured 1.9e-5); the total energy is conserved
     print(f"individual steps to t = 0.2: momentum {drift:.2e}, energy {energy:.2e}")
     assert drift < 1e-4
     assert energy < 1e-10
