@@ -19,6 +19,13 @@ pub trait Metric<const D: usize>: Copy + Send + Sync {
     /// Squared distance between the boxes `a` and `b` (zero where they overlap).
     fn box_box_dist2(&self, a: (&[f64; D], &[f64; D]), b: (&[f64; D], &[f64; D])) -> f64;
 
+    /// The shift `s` with `sep(a, xa, y) = (xa - y) + s` for every `y` in `[lo, hi]`, where one
+    /// shift serves them all (a block of distances then needs no branch), else None.
+    #[inline(always)]
+    fn shift(&self, _a: usize, _xa: f64, _lo: f64, _hi: f64) -> Option<f64> {
+        Some(0.0)
+    }
+
     /// Separation vector `x - y` (minimum image when periodic).
     #[inline(always)]
     fn separation(&self, x: &[f64; D], y: &[f64; D]) -> [f64; D] {
@@ -157,6 +164,23 @@ impl<const D: usize> Metric<D> for Periodic<D> {
             dx + self.length[a]
         } else {
             dx
+        }
+    }
+
+    // xa - y is monotone in y, so its rounded values for y in [lo, hi] lie between those at
+    // the ends: where both ends take the same branch of `sep`, every y does
+    #[inline(always)]
+    fn shift(&self, a: usize, xa: f64, lo: f64, hi: f64) -> Option<f64> {
+        let (least, most) = (xa - hi, xa - lo);
+        let half = self.half[a];
+        if least > half {
+            Some(-self.length[a])
+        } else if most < -half {
+            Some(self.length[a])
+        } else if least >= -half && most <= half {
+            Some(0.0)
+        } else {
+            None
         }
     }
 

@@ -103,61 +103,93 @@ impl BinLimiter<'_> {
     }
 }
 
+/// One particle's inputs to the pair terms in one record, so that a neighbour's data is two
+/// cache lines instead of one line in each of ten arrays.
+#[derive(Debug, Clone, Copy)]
+struct Record<const D: usize> {
+    vel: [f64; D],
+    mass: f64,
+    u: f64,
+    h: f64,
+    rho: f64,
+    pressure: f64,
+    sound: f64,
+    alpha: f64,
+    /// `P / (Omega rho^2)` (density-energy SPH; unused with the smoothed pressure).
+    p_term: f64,
+}
+
+impl<const D: usize> ForceInput<'_, D> {
+    /// Every particle's record (tree order).
+    fn records(&self) -> Vec<Record<D>> {
+        (0..self.mass.len())
+            .into_par_iter()
+            .map(|i| Record {
+                vel: self.vel[i],
+                mass: self.mass[i],
+                u: self.u[i],
+                h: self.h[i],
+                rho: self.rho[i],
+                pressure: self.pressure[i],
+                sound: self.sound[i],
+                alpha: self.alpha[i],
+                p_term: self.pressure[i] / (self.omega[i] * self.rho[i] * self.rho[i]),
+            })
+            .collect()
+    }
+}
+
 /// What particle j adds to particle i; returns its terms `(du_ij/dt, f_ij)`, `a_ij = -f_ij rhat`.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn pair<K: Kernel, const D: usize>(
-    p: &ForceInput<'_, D>,
+    a: &Record<D>,
+    b: &Record<D>,
+    smoothed: Option<(Smoothed, Smoothed)>,
     o: &HydroOptions,
-    i: usize,
-    j: usize,
     dx: &[f64; D],
     r: f64,
     out: &mut ForceOut<D>,
 ) -> (f64, f64) {
-    let (hi, hj) = (p.h[i], p.h[j]);
     // F = dW/dr, zero outside each particle's own support
-    let fi = if r < K::SUPPORT * hi { K::dw::<D>(r, hi) } else { 0.0 };
-    let fj = if r < K::SUPPORT * hj { K::dw::<D>(r, hj) } else { 0.0 };
+    let fi = if r < K::SUPPORT * a.h { K::dw::<D>(r, a.h) } else { 0.0 };
+    let fj = if r < K::SUPPORT * b.h { K::dw::<D>(r, b.h) } else { 0.0 };
     let rinv = 1.0 / r;
     let mut w = 0.0;
-    for a in 0..D {
-        w += (p.vel[i][a] - p.vel[j][a]) * dx[a];
+    for k in 0..D {
+        w += (a.vel[k] - b.vel[k]) * dx[k];
     }
     w *= rinv; // w_ij = v_ij . rhat
-    let m_j = p.mass[j];
-    let (pi_term, pj_term) = match p.smoothed {
-        None => (
-            p.pressure[i] / (p.omega[i] * p.rho[i] * p.rho[i]),
-            p.pressure[j] / (p.omega[j] * p.rho[j] * p.rho[j]),
-        ),
+    let (pi_term, pj_term) = match smoothed {
+        // P_i / (Omega_i rho_i^2), per particle
+        None => (a.p_term, b.p_term),
         // pressure-energy SPH: the same equations with these terms   (Hopkins 2013, eqs. 16-18)
-        Some(s) => {
-            (pair_term(o.gamma, p.u[i], p.u[j], s[i]), pair_term(o.gamma, p.u[j], p.u[i], s[j]))
-        }
+        Some((si, sj)) => (pair_term(o.gamma, a.u, b.u, si), pair_term(o.gamma, b.u, a.u, sj)),
     };
     // dv_i/dt = -sum_j m_j [P_i/(Omega_i rho_i^2) F_i + P_j/(Omega_j rho_j^2) F_j] rhat   (P12 eq. 64)
     let mut scalar = pi_term * fi + pj_term * fj;
     // du_i/dt = P_i/(Omega_i rho_i^2) sum_j m_j w_ij F_i                                   (P12 eq. 65)
     let mut dudt = pi_term * w * fi;
-    let rho_bar = 0.5 * (p.rho[i] + p.rho[j]);
+    let rho_bar = 0.5 * (a.rho + b.rho);
     let f_bar = 0.5 * (fi + fj);
     // viscosity: dv_i/dt -= m_j Pi_ij F_bar rhat; du_i/dt += 1/2 m_j Pi_ij w F_bar        (P12 eqs. 101-104)
-    let alpha = 0.5 * (p.alpha[i] + p.alpha[j]);
-    let visc = viscous_pi(alpha, o.beta, p.sound[i], p.sound[j], w, rho_bar);
+    let alpha = 0.5 * (a.alpha + b.alpha);
+    let visc = viscous_pi(alpha, o.beta, a.sound, b.sound, w, rho_bar);
     scalar += visc * f_bar;
     dudt += 0.5 * visc * w * f_bar;
     // conductivity: du_i/dt += m_j alpha_u v_sig^u (u_i - u_j) F_bar / rho_bar              (Price 2008, eq. 28)
     if o.alpha_u > 0.0 {
-        let vu = conduction_speed(o, p.pressure[i], p.pressure[j], rho_bar, w);
+        let vu = conduction_speed(o, a.pressure, b.pressure, rho_bar, w);
         let a_u = o.alpha_u * conduction_limit(o, alpha);
-        dudt += a_u * vu * (p.u[i] - p.u[j]) * f_bar / rho_bar;
+        dudt += a_u * vu * (a.u - b.u) * f_bar / rho_bar;
     }
-    for a in 0..D {
-        out.acc[a] -= m_j * scalar * dx[a] * rinv;
+    let m_j = b.mass;
+    for k in 0..D {
+        out.acc[k] -= m_j * scalar * dx[k] * rinv;
     }
     out.dudt += m_j * dudt;
     // signal velocity for the time step: (c_i + c_j)/2 - beta min(w, 0)   (Monaghan 1997)
-    let v_sig = 0.5 * (p.sound[i] + p.sound[j]) - o.beta * w.min(0.0);
+    let v_sig = 0.5 * (a.sound + b.sound) - o.beta * w.min(0.0);
     out.v_sig = out.v_sig.max(v_sig);
     (m_j * dudt, m_j * scalar)
 }
@@ -186,6 +218,8 @@ pub fn force_loop<K: Kernel, const D: usize>(
     let slices = tree.leaf_slices(&mut out);
     let pts = tree.points();
     let h = input.h;
+    let rec = input.records();
+    let smoothed = input.smoothed;
     let is_active = |i: usize| match active {
         None => true,
         Some(a) => a[i],
@@ -212,17 +246,18 @@ pub fn force_loop<K: Kernel, const D: usize>(
                     let mut visit = |j: usize, r2: f64| {
                         let dx = metric.separation(x, &pts[j]);
                         let r = r2.sqrt();
-                        let (dudt, f) = pair::<K, D>(input, opts, i, j, &dx, r, o);
+                        let s_ij = smoothed.map(|s| (s[i], s[j]));
+                        let (dudt, f) = pair::<K, D>(&rec[i], &rec[j], s_ij, opts, &dx, r, o);
                         if let Some(l) = limiter {
                             l.visit(i, j, &mut o.deepest);
                         }
                         if let Some(ex) = exchange {
                             // the energy of the pair's interval: to i, and from j if j sleeps
-                            let de = pair_energy_rate(dudt, f, &input.vel[i], &dx, r)
+                            let de = pair_energy_rate(dudt, f, &rec[i].vel, &dx, r)
                                 * ex.interval(i, j);
                             o.exchange += de;
                             if !is_active(j) {
-                                ledger.push((j as u32, -input.mass[i] / input.mass[j] * de));
+                                ledger.push((j as u32, -rec[i].mass / rec[j].mass * de));
                             }
                         }
                     };

@@ -463,8 +463,9 @@ impl<const D: usize> KdTree<D> {
         let mut len = 0;
         for &l in &near[..n_near] {
             let (first, start) = (g.leaf[l as usize] as usize * self.slots, g.start[l as usize]);
+            let shift = leaf_shift(metric, x, (&g.lo, &g.hi), l as usize);
             for b in (0..self.slots).step_by(BLOCK) {
-                let d2 = block_d2(metric, &cols, x, first + b);
+                let d2 = leaf_block_d2(metric, &cols, x, shift, first + b);
                 assert!(len + BLOCK <= cand.len());
                 for t in 0..BLOCK {
                     // SAFETY: len + t < len + BLOCK <= cand.len(), checked above
@@ -575,8 +576,9 @@ impl<const D: usize> KdTree<D> {
                 continue;
             }
             let (first, start) = (leaf * self.slots, g.start[l] as usize);
+            let shift = leaf_shift(metric, x, (&g.lo, &g.hi), l);
             for b in (0..self.slots).step_by(BLOCK) {
-                let d2 = block_d2(metric, &cols, x, first + b);
+                let d2 = leaf_block_d2(metric, &cols, x, shift, first + b);
                 let mut inside = 0u32;
                 for t in 0..BLOCK {
                     inside |= ((d2[t] < r2) as u32) << t;
@@ -606,6 +608,46 @@ impl<const D: usize> KdTree<D> {
         let len = self.scan(metric, x, &mut s.0, r2);
         &s.0.cand[..len]
     }
+}
+
+/// The periodic shifts that serve every point of candidate leaf `l` (boxes `lo`, `hi`) for `x`
+/// ([`Metric::shift`]), or None.
+#[inline(always)]
+fn leaf_shift<M: Metric<D>, const D: usize>(
+    metric: M,
+    x: &[f64; D],
+    (lo, hi): (&[Vec<f64>; D], &[Vec<f64>; D]),
+    l: usize,
+) -> Option<[f64; D]> {
+    let mut s = [0.0; D];
+    for a in 0..D {
+        s[a] = metric.shift(a, x[a], lo[a][l], hi[a][l])?;
+    }
+    Some(s)
+}
+
+/// [`block_d2`] of a leaf's block, with the leaf's shifts where one serves each axis
+/// ([`leaf_shift`]): the same values without a branch per point.
+#[inline(always)]
+fn leaf_block_d2<M: Metric<D>, const D: usize>(
+    metric: M,
+    cols: &[&[f64]; D],
+    x: &[f64; D],
+    shift: Option<[f64; D]>,
+    at: usize,
+) -> [f64; BLOCK] {
+    let Some(s) = shift else {
+        return block_d2(metric, cols, x, at);
+    };
+    let mut d2 = [0.0f64; BLOCK];
+    for a in 0..D {
+        let col = &cols[a][at..at + BLOCK];
+        for t in 0..BLOCK {
+            let d = (x[a] - col[t]) + s[a];
+            d2[t] += d * d;
+        }
+    }
+    d2
 }
 
 /// Squared distances from `x` to the [`BLOCK`] points at `at` of the coordinate columns, summed
