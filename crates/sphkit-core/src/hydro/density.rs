@@ -90,7 +90,8 @@ pub fn density_loop<K: Kernel, const D: usize>(
                 .filter(|&i| is_active(i))
                 .map(|i| CACHE_GROWTH * K::SUPPORT * h_prev[i])
                 .fold(0.0, f64::max);
-            tree.near_scan_collect(metric, leaf, reach, None, &mut b.near);
+            let computed = range.clone().filter(|&i| is_active(i));
+            tree.near_scan_collect(metric, leaf, computed, reach, None, &mut b.near);
             for (o, i) in outs.iter_mut().zip(range) {
                 if !is_active(i) {
                     continue;

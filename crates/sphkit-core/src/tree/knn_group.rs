@@ -535,17 +535,26 @@ impl<const D: usize> KdTree<D> {
     }
 
     /// Gather loops elsewhere (the hydro loops): collect into `s` the leaves within `reach` of
-    /// leaf `leaf`'s box, or within `node_reach[node]` for a node on the way when given.
+    /// the points `members` of leaf `leaf` (tree positions; their bounding box), or within
+    /// `node_reach[node]` for a node on the way when given. Passing only the points that will
+    /// be queried (the active ones) collects fewer leaves, and the same for those.
     pub fn near_scan_collect<M: Metric<D>>(
         &self,
         metric: M,
         leaf: usize,
+        members: impl Iterator<Item = usize>,
         reach: f64,
         node_reach: Option<&[f64]>,
         s: &mut NearScan<D>,
     ) {
-        let nd = &self.nodes[leaf];
-        let batch = Batch { leaf, lo: nd.lo, hi: nd.hi, points: &[], ids: Ids::From(0) };
+        let (mut lo, mut hi) = ([f64::INFINITY; D], [f64::NEG_INFINITY; D]);
+        for i in members {
+            for a in 0..D {
+                lo[a] = lo[a].min(self.points[i][a]);
+                hi[a] = hi[a].max(self.points[i][a]);
+            }
+        }
+        let batch = Batch { leaf, lo, hi, points: &[], ids: Ids::From(0) };
         self.collect_leaves_with(metric, &batch, reach, node_reach, &mut s.0);
     }
 
