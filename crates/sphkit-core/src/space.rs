@@ -19,10 +19,11 @@ pub trait Metric<const D: usize>: Copy + Send + Sync {
     /// Squared distance between the boxes `a` and `b` (zero where they overlap).
     fn box_box_dist2(&self, a: (&[f64; D], &[f64; D]), b: (&[f64; D], &[f64; D])) -> f64;
 
-    /// The shift `s` with `sep(a, xa, y) = (xa - y) + s` for every `y` in `[lo, hi]`, where one
-    /// shift serves them all (a block of distances then needs no branch), else None.
+    /// The shift `s` with `sep(a, x, y) = (x - y) + s` for every pair whose raw difference
+    /// `x - y` (rounded) lies in `[least, most]`, where one shift serves them all (their
+    /// distances then need no branch), else None.
     #[inline(always)]
-    fn shift(&self, _a: usize, _xa: f64, _lo: f64, _hi: f64) -> Option<f64> {
+    fn shift(&self, _a: usize, _least: f64, _most: f64) -> Option<f64> {
         Some(0.0)
     }
 
@@ -167,11 +168,10 @@ impl<const D: usize> Metric<D> for Periodic<D> {
         }
     }
 
-    // xa - y is monotone in y, so its rounded values for y in [lo, hi] lie between those at
-    // the ends: where both ends take the same branch of `sep`, every y does
+    // the branch `sep` takes depends only on x - y, which is monotone in x and y (rounded
+    // too): where both ends of the range take the same branch, every pair does
     #[inline(always)]
-    fn shift(&self, a: usize, xa: f64, lo: f64, hi: f64) -> Option<f64> {
-        let (least, most) = (xa - hi, xa - lo);
+    fn shift(&self, a: usize, least: f64, most: f64) -> Option<f64> {
         let half = self.half[a];
         if least > half {
             Some(-self.length[a])

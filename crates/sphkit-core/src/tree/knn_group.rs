@@ -21,7 +21,7 @@
 
 use super::{with_metric, KdTree, KnnSearch, BLOCK};
 use crate::parallel::with_avx2;
-use crate::space::Metric;
+use crate::space::{fmax, Metric};
 use rayon::prelude::*;
 
 /// The guessed k-th distance of a point of a leaf: this times that of the nearest point done.
@@ -91,6 +91,12 @@ struct Group<const D: usize> {
     start: Vec<u32>,
     lo: [Vec<f64>; D],
     hi: [Vec<f64>; D],
+    /// Per candidate leaf, the periodic image shift that serves every pair of a batch point
+    /// and a leaf point ([`Metric::shift`]; zero in an open box), and whether there is one.
+    shift: [Vec<f64>; D],
+    uniform: Vec<bool>,
+    /// The candidate leaves without one shift (rare: boxes half a period apart).
+    straddle: Vec<u32>,
     /// Squared distance from the current point to each candidate leaf's box.
     box_d2: Vec<f64>,
     /// Candidate leaves near the current point.
@@ -110,6 +116,9 @@ impl<const D: usize> Group<D> {
             start: Vec::new(),
             lo: std::array::from_fn(|_| Vec::new()),
             hi: std::array::from_fn(|_| Vec::new()),
+            shift: std::array::from_fn(|_| Vec::new()),
+            uniform: Vec::new(),
+            straddle: Vec::new(),
             box_d2: Vec::new(),
             near: Vec::new(),
             cand: Vec::new(),
@@ -398,7 +407,10 @@ impl<const D: usize> KdTree<D> {
         for a in 0..D {
             g.lo[a].clear();
             g.hi[a].clear();
+            g.shift[a].clear();
         }
+        g.uniform.clear();
+        g.straddle.clear();
         g.stack.clear();
         g.stack.push(0);
         while let Some(node) = g.stack.pop() {
@@ -412,9 +424,18 @@ impl<const D: usize> KdTree<D> {
             if self.is_leaf(node) {
                 g.leaf.push((node - self.first_leaf) as u32);
                 g.start.push(b.start);
+                let shift: Option<[f64; D]> = (0..D)
+                    .map(|a| metric.shift(a, batch.lo[a] - b.hi[a], batch.hi[a] - b.lo[a]))
+                    .collect::<Option<Vec<f64>>>()
+                    .map(|v| std::array::from_fn(|a| v[a]));
+                if shift.is_none() {
+                    g.straddle.push(g.uniform.len() as u32);
+                }
+                g.uniform.push(shift.is_some());
                 for a in 0..D {
                     g.lo[a].push(b.lo[a]);
                     g.hi[a].push(b.hi[a]);
+                    g.shift[a].push(shift.map_or(0.0, |s| s[a]));
                 }
             } else {
                 g.stack.push(2 * node + 2);
@@ -429,18 +450,27 @@ impl<const D: usize> KdTree<D> {
         }
     }
 
-    /// Squared distance from `x` to every candidate leaf's box, into `g.box_d2` (vectorised).
+    /// Squared distance from `x` (a point of the batch the leaves were collected for) to
+    /// every candidate leaf's box, into `g.box_d2` (vectorised). With the leaf's shift `s`, the
+    /// separations from x to the box's points lie between `(x - hi) + s` and `(x - lo) + s`
+    /// (rounding is monotone), so the gap never exceeds the distance to any of them.
     #[inline(always)]
     fn box_distances<M: Metric<D>>(&self, metric: M, x: &[f64; D], g: &mut Group<D>) {
         let n = g.start.len();
         let out = &mut g.box_d2[..n];
         out.fill(0.0);
         for a in 0..D {
-            let (lo, hi) = (&g.lo[a][..n], &g.hi[a][..n]);
+            let (lo, hi, s) = (&g.lo[a][..n], &g.hi[a][..n], &g.shift[a][..n]);
             for l in 0..n {
-                let d = metric.gap(a, x[a], lo[l], hi[l]);
+                let d = fmax(fmax((x[a] - hi[l]) + s[l], -((x[a] - lo[l]) + s[l])), 0.0);
                 out[l] += d * d;
             }
+        }
+        for &l in &g.straddle {
+            let l = l as usize;
+            let (lo, hi) =
+                (std::array::from_fn(|a| g.lo[a][l]), std::array::from_fn(|a| g.hi[a][l]));
+            out[l] = metric.box_dist2(x, &lo, &hi);
         }
     }
 
@@ -463,7 +493,7 @@ impl<const D: usize> KdTree<D> {
         let mut len = 0;
         for &l in &near[..n_near] {
             let (first, start) = (g.leaf[l as usize] as usize * self.slots, g.start[l as usize]);
-            let shift = leaf_shift(metric, x, (&g.lo, &g.hi), l as usize);
+            let shift = leaf_shift((&g.uniform, &g.shift), l as usize);
             for b in (0..self.slots).step_by(BLOCK) {
                 let d2 = leaf_block_d2(metric, &cols, x, shift, first + b);
                 assert!(len + BLOCK <= cand.len());
@@ -585,7 +615,7 @@ impl<const D: usize> KdTree<D> {
                 continue;
             }
             let (first, start) = (leaf * self.slots, g.start[l] as usize);
-            let shift = leaf_shift(metric, x, (&g.lo, &g.hi), l);
+            let shift = leaf_shift((&g.uniform, &g.shift), l);
             for b in (0..self.slots).step_by(BLOCK) {
                 let d2 = leaf_block_d2(metric, &cols, x, shift, first + b);
                 let mut inside = 0u32;
@@ -619,20 +649,13 @@ impl<const D: usize> KdTree<D> {
     }
 }
 
-/// The periodic shifts that serve every point of candidate leaf `l` (boxes `lo`, `hi`) for `x`
-/// ([`Metric::shift`]), or None.
+/// The periodic shifts of candidate leaf `l`, where one serves each axis.
 #[inline(always)]
-fn leaf_shift<M: Metric<D>, const D: usize>(
-    metric: M,
-    x: &[f64; D],
-    (lo, hi): (&[Vec<f64>; D], &[Vec<f64>; D]),
+fn leaf_shift<const D: usize>(
+    (uniform, shift): (&[bool], &[Vec<f64>; D]),
     l: usize,
 ) -> Option<[f64; D]> {
-    let mut s = [0.0; D];
-    for a in 0..D {
-        s[a] = metric.shift(a, x[a], lo[a][l], hi[a][l])?;
-    }
-    Some(s)
+    uniform[l].then(|| std::array::from_fn(|a| shift[a][l]))
 }
 
 /// [`block_d2`] of a leaf's block, with the leaf's shifts where one serves each axis
