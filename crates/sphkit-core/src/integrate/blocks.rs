@@ -420,13 +420,15 @@ impl<const D: usize> Simulation<D> {
         })
     }
 
-    /// The tree after a drift: refitted while few particles are active (fewer than 1 in 8) and
+    /// The tree after a drift: refitted while fewer than half the particles are active and
     /// its leaves have not spread to twice their volume at the last rebuild, else rebuilt
     /// (which puts every array in the new tree order).
     fn update_tree(&mut self, active: &[bool]) -> Result<()> {
         let t = std::time::Instant::now();
         let n_active = active.iter().filter(|&&a| a).count();
-        if 8 * n_active < self.pos.len() {
+        // half: on 3D Sedov 32^3 a rebuild whenever 1 in 8 is active took 0.53 s of tree work
+        // against 0.24 s, and the loops on the rebuilt trees were no faster
+        if 2 * n_active < self.pos.len() {
             self.tree.refit(&self.pos)?;
             if self.tree.leaf_volume() <= 2.0 * self.blocks.tree_volume {
                 self.timing.tree += t.elapsed().as_secs_f64();
