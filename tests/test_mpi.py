@@ -152,6 +152,44 @@ def test_sphkit_run_on_2_ranks_writes_the_serial_snapshots(tmp_path):
     assert sorted((runs[2] / "restart").glob("restart_*.h5"))
 
 
+def test_distributed_snapshots_are_the_serial_ones_in_rank_order(tmp_path):
+    """`[snapshots] distributed = true` on 3 ranks: a part per rank and a snapshot of virtual
+    datasets over them, whose rows sorted by ParticleIDs are the serial snapshot's bit for bit;
+    it opens where it is moved with its parts, and a missing part is an error."""
+    import h5py
+
+    runs = {}
+    for ranks in (None, 3):
+        out = tmp_path / f"out_{ranks}"
+        params = tmp_path / f"sedov_{ranks}.toml"
+        text = PARAMS.format(out=out, scheme=GLOBAL_KEYS)
+        params.write_text(
+            text.replace('basename = "sedov"', 'basename = "sedov"\ndistributed = true')
+        )
+        done = sphkit_run(params, ranks)
+        assert done.returncode == 0, done.stderr[-3000:]
+        runs[ranks] = out
+    parts = sorted(p.name for p in runs[3].glob("sedov_0002.*.hdf5"))
+    assert parts == ["sedov_0002.0.hdf5", "sedov_0002.1.hdf5", "sedov_0002.2.hdf5"]
+    moved = tmp_path / "moved"
+    moved.mkdir()
+    for p in runs[3].glob("sedov_0002*.hdf5"):
+        p.rename(moved / p.name)
+    serial, virtual = datasets(runs[None] / "sedov_0002.hdf5"), datasets(moved / "sedov_0002.hdf5")
+    assert sorted(serial) == sorted(virtual)
+    order = np.argsort(virtual["PartType0/ParticleIDs"], kind="stable")
+    differ = [k for k in serial if serial[k].tobytes() != virtual[k][order].tobytes()]
+    assert differ == []
+    with h5py.File(moved / "sedov_0002.hdf5") as f:
+        assert f["PartType0/Coordinates"].is_virtual
+        assert int(f["Header"].attrs["Virtual"][0]) == 1
+    snap = sphkit.load(moved / "sedov_0002.hdf5")
+    assert snap.n == len(order) and snap.time == sphkit.load(runs[None] / "sedov_0002.hdf5").time
+    (moved / "sedov_0002.1.hdf5").unlink()
+    with pytest.raises(sphkit.io.SnapshotError, match=r"sedov_0002\.1\.hdf5, which is missing"):
+        sphkit.load(moved / "sedov_0002.hdf5")
+
+
 def test_sphkit_run_on_ranks_fills_in_the_mpi_scheme(tmp_path):
     """A parameter file that leaves the time stepping out runs on ranks with sphkit.mpi's
     defaults (global steps), not the serial default that sphkit.mpi refuses."""

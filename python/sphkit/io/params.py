@@ -116,6 +116,12 @@ SCHEMA: dict[str, dict[str, Param]] = {
         "basename": Param(str, "snapshot", "snapshot file names: BASENAME_NNNN.hdf5"),
         "precision": Param(str, "double", "floating-point precision", choices=("double", "single")),
         "final": Param(bool, True, "also write a snapshot at t_end"),
+        "distributed": Param(
+            bool,
+            False,
+            "under MPI: each rank writes its part (BASENAME_NNNN.RANK.hdf5), rank 0 a "
+            "snapshot of virtual datasets over them (false: rank 0 writes one gathered file)",
+        ),
     },
     "restart": {
         "interval_seconds": _positive("wall-clock seconds between restart files", 600.0),

@@ -116,6 +116,7 @@ def _read(f: h5py.File, path: Path, kernel: str | None, periodic: bool | None) -
         key = FIELD_OF.get(name)
         if key is None or key in fields or not isinstance(ds, h5py.Dataset):
             continue
+        _check_sources(ds, path, name)
         data = ds[...]
         if len(data) != n:
             raise SnapshotError(
@@ -179,6 +180,21 @@ def _read(f: h5py.File, path: Path, kernel: str | None, periodic: bool | None) -
         units=units,
         code=code,
     )
+
+
+def _check_sources(ds: h5py.Dataset, path: Path, name: str) -> None:
+    """The files a virtual dataset maps (the parts of a distributed snapshot) must be there:
+    HDF5 would read a missing one's rows as zeros."""
+    if not ds.is_virtual:
+        return
+    for source in ds.virtual_sources():
+        if source.file_name == ".":
+            continue
+        part = Path(source.file_name)
+        if not part.is_absolute():
+            part = path.parent / part
+        if not part.is_file():
+            raise SnapshotError(f"{path}: PartType0/{name} maps the part {part}, which is missing")
 
 
 def _units(f: h5py.File) -> dict:

@@ -210,6 +210,97 @@ def write_snapshot(
     return Path(path)
 
 
+def part_path(path: str | Path, rank: int) -> Path:
+    """The part of rank ``rank`` of the distributed snapshot ``path``: ``NAME.RANK.hdf5`` beside
+    ``NAME.hdf5``, as SWIFT names the parts of its distributed snapshots."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.{rank}{path.suffix}")
+
+
+def write_snapshot_parts(
+    path: str | Path,
+    sim,
+    comm,
+    *,
+    params: dict | None = None,
+    params_toml: str = "",
+    units: dict | None = None,
+    precision: str = "double",
+) -> Path:
+    """Write a decomposed simulation (:class:`sphkit.mpi.Simulation`) as a distributed snapshot
+    (collective): each rank writes its own particles to :func:`part_path` (a snapshot of its
+    own, in the order of their ids), then rank 0 writes ``path``, whose ``PartType0`` datasets
+    are HDF5 virtual datasets over the parts (rank 0's rows first), with the header of the
+    whole run (``Virtual = 1``). swiftsimio, yt, pynbody, h5py and :func:`sphkit.load` open
+    ``path`` as a plain snapshot; rows are in rank order, not caller order (``ParticleIDs``
+    says which is which). The parts are found beside ``path``, wherever it is moved with
+    them. Every file is written atomically, the parts before ``path``."""
+    from .. import __version__
+    from ..kernels import Kernel
+
+    path = Path(path)
+    local = sim.local_view()
+    mine = part_path(path, comm.rank)
+    write_snapshot(
+        mine, local, params=params, params_toml=params_toml, units=units, precision=precision
+    )
+    pos = local._core.field("pos", local._core.caller_slots())
+    lo = pos.min(axis=0) if len(pos) else np.full(sim.dim, np.inf)
+    hi = pos.max(axis=0) if len(pos) else np.full(sim.dim, -np.inf)
+    counts = comm.allgather(local.n)
+    extents = comm.allgather((lo, hi))
+    comm.Barrier()  # every part is complete
+    if comm.rank == 0:
+        units = {"length_cgs": 1.0, "mass_cgs": 1.0, "time_cgs": 1.0, **(units or {})}
+        periodic = sim.boxsize is not None
+        box = np.zeros(3)
+        if periodic:
+            box[: sim.dim] = sim.boxsize
+        else:
+            lo = np.min([e[0] for e in extents], axis=0)
+            hi = np.max([e[1] for e in extents], axis=0)
+            box[: sim.dim] = hi - lo if sum(counts) > 1 else 1.0
+        gamma = Kernel(sim.kernel, sim.dim).gamma
+        whole = _Whole(sim, sum(counts))
+        with atomic_path(path) as tmp, h5py.File(tmp, "w") as f, h5py.File(mine) as first:
+            _write_metadata(f, whole, params or {}, units, box, periodic, gamma)
+            f["Header"].attrs["Virtual"] = _scalar(1, np.int32)
+            g = f["sphkit"]
+            g.attrs["Version"] = _bytes(__version__)
+            g.attrs["Layout version"] = _scalar(LAYOUT_VERSION, np.int32)
+            g.attrs["Parameters"] = _bytes(params_toml)
+            g.attrs["Parts"] = _scalar(comm.size, np.int32)
+            part = f.create_group("PartType0")
+            for field, (name, _) in DATASETS.items():
+                proto = first["PartType0"][name]
+                tail = proto.shape[1:]
+                layout = h5py.VirtualLayout(shape=(whole.n, *tail), dtype=proto.dtype)
+                start = 0
+                for rank, count in enumerate(counts):
+                    source = h5py.VirtualSource(
+                        part_path(path, rank).name,
+                        f"PartType0/{name}",
+                        shape=(count, *tail),
+                        dtype=proto.dtype,
+                    )
+                    layout[start : start + count] = source
+                    start += count
+                ds = part.create_virtual_dataset(name, layout)
+                _set_attrs(ds, dataset_attrs(field, sim.dim, units))
+            part.attrs["NumberOfParticles"] = _scalar(whole.n, np.int64)
+    comm.Barrier()  # the snapshot is complete before any rank goes on
+    return path
+
+
+class _Whole:
+    """What the header of a distributed snapshot says of the whole run."""
+
+    def __init__(self, sim, n: int):
+        self.n, self.dim, self.time, self.steps = n, sim.dim, sim.time, sim.steps
+        self.scheme, self.kernel = sim.scheme, sim.kernel
+        self.origin, self.boxsize = sim.origin, sim.boxsize
+
+
 def _set_attrs(obj, attrs: dict) -> None:
     """Attributes through h5py's low-level API (half the time of ``obj.attrs[...] = ...``,
     which matters for 16 datasets of 13 attributes in every snapshot)."""

@@ -210,9 +210,12 @@ class Simulation:
     def state(self) -> dict:
         """The whole state in the serial core's layout (``sphkit.Simulation._core.state()``),
         gathered to every rank (collective): what restart files and snapshots hold."""
-        every = self._gathered()
+        return self._state_of(self._gathered())
+
+    def _state_of(self, every: dict) -> dict:
+        """The core's state of the particles `every` (fields sorted by id)."""
         st = {core: every[ours] for core, ours in CORE_FIELDS.items()}
-        st["id"] = every["id"].astype(np.uint32)
+        st["id"] = np.argsort(np.argsort(every["id"], kind="stable")).astype(np.uint32)
         log = self._log
         st.update(
             time=self.time,
@@ -250,6 +253,20 @@ class Simulation:
         scheme = {**self.scheme, "ordered_sums": True}
         return Serial._restore(
             self.state(), self.dim, self.kernel, scheme, self.boxsize, self.origin, self.ids
+        )
+
+    def local_view(self):
+        """A serial :class:`sphkit.Simulation` of this rank's particles only (in the order of
+        their ids, their values bit for bit; not collective), for the writer of snapshot
+        parts."""
+        from ..sim.simulation import Simulation as Serial
+
+        order = np.argsort(self.f["id"], kind="stable")
+        mine = {k: v[order] for k, v in self.f.items()}
+        scheme = {**self.scheme, "ordered_sums": True}
+        ids = self.ids[mine["id"]]
+        return Serial._restore(
+            self._state_of(mine), self.dim, self.kernel, scheme, self.boxsize, self.origin, ids
         )
 
     @property

@@ -20,7 +20,7 @@ from pathlib import Path
 from ..io import params as P
 from ..io.atomic import atomic_path
 from ..io.restart import RestartError, read_restart, write_restart
-from ..io.swift import write_snapshot
+from ..io.swift import write_snapshot, write_snapshot_parts
 from .progress import progress_bar
 from .statistics import Log, Statistics, block_share, diagnostics_row
 
@@ -295,17 +295,19 @@ class Runner:
 
         def snapshot(index: int) -> None:
             path = self.output / f"{basename}_{index:04d}.hdf5"
-            units = params["units"]
-            view = self._view(sim)
-            if self.root:
-                write_snapshot(
-                    path,
-                    view,
-                    params=driver["params"],
-                    params_toml=toml,
-                    units=units,
-                    precision=precision,
-                )
+            what = dict(
+                params=driver["params"],
+                params_toml=toml,
+                units=params["units"],
+                precision=precision,
+            )
+            if self.comm is not None and params["snapshots"]["distributed"]:
+                # each rank its part, rank 0 the virtual datasets over them (collective)
+                write_snapshot_parts(path, sim, self.comm, **what)
+            else:
+                view = self._view(sim)
+                if self.root:
+                    write_snapshot(path, view, **what)
             written.append(path)
             log(f"snapshot {path.name} at t = {sim.time:.6g} (step {sim.steps})", echo=False)
             say(f"wrote {path.name} at t = {sim.time:.6g}")
