@@ -185,6 +185,12 @@ def test_distributed_snapshots_are_the_serial_ones_in_rank_order(tmp_path):
         assert int(f["Header"].attrs["Virtual"][0]) == 1
     snap = sphkit.load(moved / "sedov_0002.hdf5")
     assert snap.n == len(order) and snap.time == sphkit.load(runs[None] / "sedov_0002.hdf5").time
+    # the readers users have (test dependencies) open it as one file
+    mass = serial["PartType0/Masses"].sum()
+    sw = pytest.importorskip("swiftsimio")
+    assert float(sw.load(str(moved / "sedov_0002.hdf5")).gas.masses.sum()) == pytest.approx(mass)
+    pb = pytest.importorskip("pynbody")
+    assert float(pb.load(str(moved / "sedov_0002.hdf5")).gas["mass"].sum()) == pytest.approx(mass)
     (moved / "sedov_0002.1.hdf5").unlink()
     with pytest.raises(sphkit.io.SnapshotError, match=r"sedov_0002\.1\.hdf5, which is missing"):
         sphkit.load(moved / "sedov_0002.hdf5")
