@@ -196,6 +196,58 @@ def test_distributed_snapshots_are_the_serial_ones_in_rank_order(tmp_path):
         sphkit.load(moved / "sedov_0002.hdf5")
 
 
+#: An interrupted decomposed run: SIGINT after 20 steps (every rank), as a user's Ctrl-C.
+INTERRUPTED = """
+import sys
+from mpi4py import MPI
+from sphkit.sim.runner import Runner
+Runner(sys.argv[1], progress=False, stop_after_steps=20, comm=MPI.COMM_WORLD).run()
+"""
+
+
+def test_distributed_restarts_continue_bit_for_bit(tmp_path):
+    """`[restart] distributed = true` on 2 ranks: a part per rank, nothing gathered; the run
+    interrupted and continued on 2 ranks (a part each) or serially (the parts merged) ends
+    with the uninterrupted run's snapshots, bit for bit; a missing part is an error."""
+    from sphkit.io.restart import RestartError, read_restart
+
+    text = PARAMS.format(out="{out}", scheme=GLOBAL_KEYS).replace("t_end = 0.002", "t_end = 0.003")
+    text += "\n[restart]\ndistributed = true\n"
+    full, cut = tmp_path / "full", tmp_path / "cut"
+    for out in (full, cut):
+        (tmp_path / f"{out.name}.toml").write_text(text.format(out=out))
+    done = sphkit_run(tmp_path / "full.toml", 2)
+    assert done.returncode == 0, done.stderr[-3000:]
+    env = dict(os.environ, RAYON_NUM_THREADS="1")
+    script = [sys.executable, "-m", "mpi4py", "-c", INTERRUPTED, str(tmp_path / "cut.toml")]
+    done = subprocess.run(
+        [MPIEXEC, "-n", "2", *script], capture_output=True, text=True, timeout=300, env=env
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    (newest,) = sorted((cut / "restart").glob("restart_*.h5"))[-1:]
+    assert sorted(p.name for p in cut.glob("restart/*.h5.*")) == [
+        newest.name + ".0",
+        newest.name + ".1",
+    ]
+    serial = tmp_path / "serial"
+    shutil.copytree(cut, serial)
+    (tmp_path / "serial.toml").write_text(text.format(out=serial))
+    for name, ranks in (("cut", 2), ("serial", None)):
+        cmd = [sys.executable, "-m", "sphkit", "run", str(tmp_path / f"{name}.toml"), "--quiet"]
+        cmd = cmd + ["--restart"]
+        cmd = cmd if ranks is None else [MPIEXEC, "-n", str(ranks), *cmd]
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+        assert done.returncode == 0, (name, done.stderr[-3000:])
+        a = datasets(full / "sedov_0003.hdf5")
+        b = datasets(tmp_path / name / "sedov_0003.hdf5")
+        differ = [k for k in a if a[k].tobytes() != b[k].tobytes()]
+        assert differ == [], (name, differ)
+    part = sorted((serial / "restart").glob("restart_*.h5.1"))[-1]
+    part.unlink()
+    with pytest.raises(RestartError, match=f"part {part} is missing"):
+        read_restart(part.with_name(part.name.removesuffix(".1")))
+
+
 def test_sphkit_run_on_ranks_fills_in_the_mpi_scheme(tmp_path):
     """A parameter file that leaves the time stepping out runs on ranks with sphkit.mpi's
     defaults (global steps), not the serial default that sphkit.mpi refuses."""

@@ -126,6 +126,12 @@ SCHEMA: dict[str, dict[str, Param]] = {
     "restart": {
         "interval_seconds": _positive("wall-clock seconds between restart files", 600.0),
         "keep": Param(int, 2, "restart files kept (the newest)", minimum=1),
+        "distributed": Param(
+            bool,
+            False,
+            "under MPI: each rank writes its part (restart_STEP.h5.RANK), nothing gathered; "
+            "the same number of ranks reads them back a part each, any other number merges them",
+        ),
     },
     "units": {
         "length_cgs": _positive("length unit in cm", 1.0),

@@ -166,6 +166,51 @@ class Simulation:
         every = {CORE_FIELDS[k]: v for k, v in take.items()}
         every["id"] = np.asarray(st["id"])[order].astype(np.uint32)
         self.n = len(order)
+        self._adopt(st)
+        self._key_lo, self._key_length = self._key_box(every["pos"])
+        cost = np.maximum(every["neighbours"].astype(np.int64), 1)
+        mine = self._destinations(every["pos"], cost) == comm.rank
+        self.f = exchange.subset(every, np.flatnonzero(mine))
+        self._timestep()  # each particle's own step, for bin_histogram (dt comes from the state)
+        return self
+
+    @classmethod
+    def from_part(cls, local, global_id, comm=None) -> Simulation:
+        """The decomposed continuation of a restart file in parts
+        (:func:`sphkit.io.restart.read_restart_part`): ``local`` is the serial simulation of
+        this rank's particles, ``global_id`` their ids in the whole run (in ``local``'s caller
+        order). Nothing is gathered but every particle's caller id; the particles move to
+        their ranks in the first step, and the run continues bit for bit."""
+        comm = MPI.COMM_WORLD if comm is None else comm
+        self = cls.__new__(cls)
+        self.comm = comm
+        self.dim, self.kernel = local.dim, local.kernel
+        self.scheme = {**SCHEME_DEFAULTS, **local.scheme}
+        self._check_scheme()
+        self._opts = _core_options(
+            {k: v for k, v in self.scheme.items() if k in SCHEME_DEFAULTS and k != "ordered_sums"}
+        )
+        self.boxsize, self.origin = local.boxsize, np.asarray(local.origin, dtype=np.float64)
+        gid = np.asarray(global_id, dtype=np.int64)
+        pairs = comm.allgather((gid, np.asarray(local.ids, dtype=np.int64)))
+        self.n = sum(len(g) for g, _ in pairs)
+        self.ids = np.empty(self.n, dtype=np.int64)
+        for g, ids in pairs:
+            self.ids[g] = ids
+        st = local._core.state()
+        order = np.argsort(st["id"], kind="stable")
+        self.f = {CORE_FIELDS[k]: np.asarray(st[k])[order] for k in CORE_FIELDS}
+        self.f["id"] = gid.astype(np.uint32)
+        self._adopt(st)
+        if self.boxsize is None:  # the particles' extent over every rank
+            self._key_lo, self._key_length = self._key_box_global()
+        else:
+            self._key_lo, self._key_length = self._key_box(self.f["pos"])
+        self._timestep()
+        return self
+
+    def _adopt(self, st) -> None:
+        """Time, counters and the diagnostics log of a core state."""
         self.time, self.dt = float(st["time"]), float(st["dt"])
         self.steps, self.updates = int(st["steps"]), int(st["updates"])
         self._log = [
@@ -180,12 +225,6 @@ class Simulation:
         ]
         self._reset_counters()
         self._edges = None
-        self._key_lo, self._key_length = self._key_box(every["pos"])
-        cost = np.maximum(every["neighbours"].astype(np.int64), 1)
-        mine = self._destinations(every["pos"], cost) == comm.rank
-        self.f = exchange.subset(every, np.flatnonzero(mine))
-        self._timestep()  # each particle's own step, for bin_histogram (dt comes from the state)
-        return self
 
     def _reset_counters(self) -> None:
         #: Particles this rank received from others: by migration, and as halo copies (of the

@@ -19,7 +19,13 @@ from pathlib import Path
 
 from ..io import params as P
 from ..io.atomic import atomic_path
-from ..io.restart import RestartError, read_restart, write_restart
+from ..io.restart import (
+    RestartError,
+    read_restart,
+    read_restart_part,
+    write_restart,
+    write_restart_parts,
+)
 from ..io.swift import write_snapshot, write_snapshot_parts
 from .progress import progress_bar
 from .statistics import Log, Statistics, block_share, diagnostics_row
@@ -45,10 +51,12 @@ class RunResult:
 def output_files(output: Path, basename: str) -> list[Path]:
     """The files of a run in ``output`` (snapshots, restarts, record)."""
     found = sorted(output.glob(f"{basename}_[0-9][0-9][0-9][0-9].hdf5"))
+    found += sorted(output.glob(f"{basename}_[0-9][0-9][0-9][0-9].*.hdf5"))  # MPI parts
     for name in ("used_parameters.toml", "statistics.csv", "run.log"):
         if (output / name).exists():
             found.append(output / name)
     found += sorted((output / RESTART_DIR).glob("restart_*.h5"))
+    found += sorted((output / RESTART_DIR).glob("restart_*.h5.*"))
     return found
 
 
@@ -202,6 +210,19 @@ class Runner:
 
         return Decomposed.from_serial(sim, self.comm)
 
+    def _read_restart(self, path: Path, threads: int):
+        """The run a restart file holds, decomposed over ``comm`` where there is one: a file
+        in as many parts as ranks is read a part per rank, any other merged."""
+        if self.comm is not None:
+            from ..mpi import Simulation as Decomposed
+
+            part = read_restart_part(path, self.comm.rank, self.comm.size, threads=threads)
+            if part is not None:
+                local, global_id, driver = part
+                return Decomposed.from_part(local, global_id, self.comm), driver
+        sim, driver = read_restart(path, threads=threads)
+        return self._decomposed(sim), driver
+
     def _view(self, sim):
         """What the snapshot and restart writers take (collective under MPI)."""
         return sim if self.comm is None else sim.serial_view()
@@ -213,7 +234,7 @@ class Runner:
         if self.restart:
             path = newest_restart(self.output)
             try:
-                sim, driver = read_restart(path, threads=threads)
+                sim, driver = self._read_restart(path, threads)
             except RestartError as exc:
                 older = sorted((self.output / RESTART_DIR).glob("restart_*.h5"))[:-1]
                 hint = (
@@ -231,7 +252,7 @@ class Runner:
                 )
             self.params["scheme"] = used["scheme"]
             driver["restart_file"] = path.name
-            return self._decomposed(sim), driver
+            return sim, driver
         sim = self._decomposed(build_simulation(self.params, self._ics))
         if self.root:
             with atomic_path(self.output / "used_parameters.toml") as tmp:
@@ -318,11 +339,17 @@ class Runner:
             driver["wall"] = _time.perf_counter() - wall0
             driver["cpu"] = _time.process_time() - cpu0
             path = self.output / RESTART_DIR / f"restart_{sim.steps:010d}.h5"
-            view = self._view(sim)
+            if self.comm is not None and params["restart"]["distributed"]:
+                write_restart_parts(path, sim, self.comm, driver)  # collective
+            else:
+                view = self._view(sim)
+                if self.root:
+                    write_restart(path, view, driver)
             if self.root:
-                write_restart(path, view, driver)
                 keep = params["restart"]["keep"]
                 for old in sorted((self.output / RESTART_DIR).glob("restart_*.h5"))[:-keep]:
+                    for part in old.parent.glob(old.name + ".*"):
+                        part.unlink()
                     old.unlink()
             log(f"restart file {path.name} at t = {sim.time:.6g} (step {sim.steps})", echo=False)
             return path
