@@ -149,16 +149,8 @@ class Simulation:
         from a restart file, or a problem's set-up): every per-particle array and counter
         carried over bit for bit, so the run continues as the serial one would with
         ``ordered_sums``."""
-        comm = MPI.COMM_WORLD if comm is None else comm
-        self = cls.__new__(cls)
-        self.comm = comm
-        self.dim, self.kernel = sim.dim, sim.kernel
-        self.scheme = {**SCHEME_DEFAULTS, **sim.scheme}
-        self._check_scheme()
-        self._opts = _core_options(
-            {k: v for k, v in self.scheme.items() if k in SCHEME_DEFAULTS and k != "ordered_sums"}
-        )
-        self.boxsize, self.origin = sim.boxsize, np.asarray(sim.origin, dtype=np.float64)
+        self = cls._settings_of(sim, comm)
+        comm = self.comm
         self.ids = np.asarray(sim.ids, dtype=np.int64)
         st = sim._core.state()
         order = np.argsort(st["id"], kind="stable")
@@ -181,18 +173,9 @@ class Simulation:
         this rank's particles, ``global_id`` their ids in the whole run (in ``local``'s caller
         order). Nothing is gathered but every particle's caller id; the particles move to
         their ranks in the first step, and the run continues bit for bit."""
-        comm = MPI.COMM_WORLD if comm is None else comm
-        self = cls.__new__(cls)
-        self.comm = comm
-        self.dim, self.kernel = local.dim, local.kernel
-        self.scheme = {**SCHEME_DEFAULTS, **local.scheme}
-        self._check_scheme()
-        self._opts = _core_options(
-            {k: v for k, v in self.scheme.items() if k in SCHEME_DEFAULTS and k != "ordered_sums"}
-        )
-        self.boxsize, self.origin = local.boxsize, np.asarray(local.origin, dtype=np.float64)
+        self = cls._settings_of(local, comm)
         gid = np.asarray(global_id, dtype=np.int64)
-        pairs = comm.allgather((gid, np.asarray(local.ids, dtype=np.int64)))
+        pairs = self.comm.allgather((gid, np.asarray(local.ids, dtype=np.int64)))
         self.n = sum(len(g) for g, _ in pairs)
         self.ids = np.empty(self.n, dtype=np.int64)
         for g, ids in pairs:
@@ -207,6 +190,21 @@ class Simulation:
         else:
             self._key_lo, self._key_length = self._key_box(self.f["pos"])
         self._timestep()
+        return self
+
+    @classmethod
+    def _settings_of(cls, sim, comm) -> Simulation:
+        """A new decomposed simulation with the settings of the serial ``sim`` (no particles
+        yet)."""
+        self = cls.__new__(cls)
+        self.comm = MPI.COMM_WORLD if comm is None else comm
+        self.dim, self.kernel = sim.dim, sim.kernel
+        self.scheme = {**SCHEME_DEFAULTS, **sim.scheme}
+        self._check_scheme()
+        self._opts = _core_options(
+            {k: v for k, v in self.scheme.items() if k in SCHEME_DEFAULTS and k != "ordered_sums"}
+        )
+        self.boxsize, self.origin = sim.boxsize, np.asarray(sim.origin, dtype=np.float64)
         return self
 
     def _adopt(self, st) -> None:
