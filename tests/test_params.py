@@ -37,7 +37,8 @@ def test_defaults_filled_in_and_relative_paths(tmp_path):
     }  # fmt: skip
     assert p["run"] == {"t_end": 0.01, "output_dir": "out", "threads": 0}
     assert p["snapshots"]["basename"] == "snapshot" and p["snapshots"]["precision"] == "double"
-    assert p["restart"] == {"interval_seconds": 600.0, "keep": 2}
+    assert p["snapshots"]["distributed"] is False
+    assert p["restart"] == {"interval_seconds": 600.0, "keep": 2, "distributed": False}
     assert p["units"] == {"length_cgs": 1.0, "mass_cgs": 1.0, "time_cgs": 1.0}
     assert p["scheme"] == {}  # the run fills in what the simulation used
     assert P.resolve(p, "out") == tmp_path.resolve() / "out"
