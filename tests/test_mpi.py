@@ -9,6 +9,7 @@ import os
 import shutil
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -191,6 +192,13 @@ def test_distributed_snapshots_are_the_serial_ones_in_rank_order(tmp_path):
     assert float(sw.load(str(moved / "sedov_0002.hdf5")).gas.masses.sum()) == pytest.approx(mass)
     pb = pytest.importorskip("pynbody")
     assert float(pb.load(str(moved / "sedov_0002.hdf5")).gas["mass"].sum()) == pytest.approx(mass)
+    if np.lib.NumpyVersion(np.__version__) < "2.4.0":  # yt 4.4.3 needs numpy < 2.4 (README)
+        yt = pytest.importorskip("yt")
+        yt.set_log_level(40)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ad = yt.load(str(moved / "sedov_0002.hdf5")).all_data()
+            assert float(ad["gas", "mass"].sum()) == pytest.approx(mass)
     (moved / "sedov_0002.1.hdf5").unlink()
     with pytest.raises(sphkit.io.SnapshotError, match=r"sedov_0002\.1\.hdf5, which is missing"):
         sphkit.load(moved / "sedov_0002.hdf5")
