@@ -8,6 +8,10 @@ scheme, box, origin, particle IDs) and the run driver's own state (next snapshot
 statistics file, wall and CPU time so far), under ``/state``, ``/simulation`` and ``/driver``.
 A SHA-256 checksum over all datasets and the version of sphkit that wrote it are attributes;
 a file from another version, or one whose checksum does not match, is refused.
+
+Under MPI a restart file may come in parts (:func:`write_restart_parts`): each rank's
+particles in ``NAME.h5.RANK`` (each a restart file of its own, checksummed alike) and ``NAME.h5``
+with the settings, the driver's state and the number of parts.
 """
 
 from __future__ import annotations
