@@ -139,7 +139,8 @@ impl<const D: usize> ForceInput<'_, D> {
     }
 }
 
-/// What particle j adds to particle i; returns its terms `(du_ij/dt, f_ij)`, `a_ij = -f_ij rhat`.
+/// What particle j (record `b`) adds to particle i (record `a`); returns its terms
+/// `(du_ij/dt, f_ij)`, `a_ij = -f_ij rhat`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn pair<K: Kernel, const D: usize>(
