@@ -12,6 +12,10 @@ boundaries) and ``plummer`` (a = 1, truncated at 20 a); every particle has mass 
 
 What each code computes, from the positions (tree build included):
 
+- sphkit, given h (the two-call workflow): ``h = sphkit.smoothing_length(pos, k=32)``, then
+  ``sphkit.density(pos, mass, h=h)``; each call timed (``time_s``: ``sphkit_smoothing_length``,
+  ``sphkit_density_given_h``), ``two_call_speedup_vs_pynbody`` for both together and
+  ``given_h_vs_knn_path`` = the given-h density's time / the kNN path's (issue 14: <= 1).
 - sphkit: ``sphkit.density(pos, mass, k=32, return_h=True)``: h = distance to the 32nd
   nearest particle (itself counted), the support radius of the cubic spline
   W = 8 / (pi h^3) f(r / h), and rho_i = sum_j m_j W(r_ij, h_i).
@@ -70,6 +74,18 @@ def run_sphkit(pos, mass):
 
     rho, h = sphkit.density(pos, mass, k=K, return_h=True)
     return rho, h
+
+
+def run_sphkit_given_h(pos, mass):
+    """The two-call workflow of the README and of snapshot analysis: h first, then the
+    density with that h given; (seconds of each call, rho)."""
+    import sphkit
+
+    t0 = time.perf_counter()
+    h = sphkit.smoothing_length(pos, k=K)
+    t1 = time.perf_counter()
+    rho = sphkit.density(pos, mass, h=h)
+    return (t1 - t0, time.perf_counter() - t1), rho
 
 
 def run_pynbody(pos, mass, repeats: int):
@@ -134,6 +150,9 @@ def run_case(dist: str, n: int, repeats: int) -> dict:
     pos = POINTS[dist](n)
     mass = np.full(n, 1.0 / n)
     t_sphkit, (rho_s, h_s) = best_time(lambda: run_sphkit(pos, mass), repeats)
+    calls = [run_sphkit_given_h(pos, mass) for _ in range(repeats)]
+    t_h, t_given = (min(c[0][k] for c in calls) for k in (0, 1))
+    rho_given = calls[-1][1]
     t_pyn, (rho_p, h_p) = run_pynbody(pos, mass, repeats)
     t_ref, (rho_r, h_r) = best_time(lambda: run_reference(pos, mass), repeats)
     d_pyn = rel_diff(rho_p, rho_s)
@@ -145,8 +164,17 @@ def run_case(dist: str, n: int, repeats: int) -> dict:
         "kernel": "cubic_spline",
         "threads": threads(),
         "repeats": repeats,
-        "time_s": {"sphkit": t_sphkit, "pynbody": t_pyn, "reference": t_ref},
+        "time_s": {
+            "sphkit": t_sphkit,
+            "sphkit_smoothing_length": t_h,
+            "sphkit_density_given_h": t_given,
+            "pynbody": t_pyn,
+            "reference": t_ref,
+        },
         "speedup_vs_pynbody": t_pyn / t_sphkit,
+        "two_call_speedup_vs_pynbody": t_pyn / (t_h + t_given),
+        "given_h_vs_knn_path": t_given / t_sphkit,
+        "given_h_rho_rel_diff_max": float(rel_diff(rho_given, rho_s).max()),
         "speedup_vs_reference": t_ref / t_sphkit,
         "pynbody_rho_rel_diff": {"median": float(np.median(d_pyn)), "max": float(d_pyn.max())},
         "pynbody_h_rel_diff_max": float(rel_diff(h_p, h_s).max()),

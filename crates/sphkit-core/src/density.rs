@@ -6,8 +6,8 @@
 
 use crate::kernel::Kernel;
 use crate::particles::Pair;
-use crate::tree::KdTree;
-use rayon::prelude::*;
+use crate::space::Metric;
+use crate::tree::{with_metric, KdTree, DEFAULT_LEAFSIZE};
 
 /// How a gradient is estimated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -21,8 +21,13 @@ pub enum GradientForm {
     Corrected,
 }
 
+/// Leaves per parallel task of [`gather`] (about 500 particles).
+const LEAVES_PER_TASK: usize = 512 / DEFAULT_LEAFSIZE;
+
 /// Run `f(i, pair)` over every neighbour of every particle i inside `support * h_i`, in
-/// parallel, collecting `c` outputs per particle (tree order).
+/// parallel, collecting `c` outputs per particle (tree order). The neighbours are found a leaf
+/// at a time (one tree walk per leaf, vectorised distances, as the kNN path does), each
+/// particle's in the order of that scan, which depends on the tree only (not on the threads).
 fn gather<const D: usize>(
     tree: &KdTree<D>,
     support_h: impl Fn(usize) -> f64 + Sync,
@@ -30,19 +35,26 @@ fn gather<const D: usize>(
     f: impl Fn(usize, &Pair<D>, &mut [f64]) + Sync,
     finish: impl Fn(usize, &mut [f64]) + Sync,
 ) -> Vec<f64> {
-    let mut out = vec![0.0; tree.len() * c];
-    out.par_chunks_mut(c).enumerate().with_min_len(64).for_each_init(
+    let pts = tree.points();
+    let chunks = with_metric!(tree, metric => tree.within_each_own_leaf(
+        &support_h,
+        LEAVES_PER_TASK,
         Vec::new,
-        |stack, (i, row)| {
-            tree.for_each_pair(i, support_h(i), stack, |p| {
-                if p.r < support_h(i) {
-                    f(i, &p, row)
+        |out: &mut Vec<f64>, i, near: &[(f64, u32)]| {
+            let start = out.len();
+            out.resize(start + c, 0.0);
+            let row = &mut out[start..];
+            let hi = support_h(i);
+            for &(d2, j) in near {
+                let (j, r) = (j as usize, d2.sqrt());
+                if r < hi {
+                    f(i, &Pair { j, dx: metric.separation(&pts[i], &pts[j]), r }, row);
                 }
-            });
+            }
             finish(i, row);
         },
-    );
-    out
+    ));
+    chunks.concat()
 }
 
 /// `rho_i = sum_j m_j W(r_ij, h_i)`, i included (lecture notes; Monaghan 1992, eq. 2.7).

@@ -511,7 +511,7 @@ impl<const D: usize> KdTree<D> {
     /// order, grouped in chunks), call `row(i, within)` for each of its points `i` with every
     /// point within `radius(i)` of it, `(squared distance, tree position)` in no particular
     /// order. One walk per leaf collects the leaves within the largest radius of its points.
-    pub(super) fn within_each_own_leaf<R: Send>(
+    pub(crate) fn within_each_own_leaf<R: Send>(
         &self,
         radius: impl Fn(usize) -> f64 + Sync,
         leaves_per_chunk: usize,
