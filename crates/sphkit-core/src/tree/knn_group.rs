@@ -92,9 +92,8 @@ struct Group<const D: usize> {
     lo: [Vec<f64>; D],
     hi: [Vec<f64>; D],
     /// Per candidate leaf, the periodic image shift that serves every pair of a batch point
-    /// and a leaf point ([`Metric::shift`]; zero in an open box), and whether there is one.
+    /// and a leaf point ([`Metric::shift`]; zero in an open box, and where there is none).
     shift: [Vec<f64>; D],
-    uniform: Vec<bool>,
     /// The candidate leaves without one shift (rare: boxes half a period apart).
     straddle: Vec<u32>,
     /// Squared distance from the current point to each candidate leaf's box.
@@ -117,7 +116,6 @@ impl<const D: usize> Group<D> {
             lo: std::array::from_fn(|_| Vec::new()),
             hi: std::array::from_fn(|_| Vec::new()),
             shift: std::array::from_fn(|_| Vec::new()),
-            uniform: Vec::new(),
             straddle: Vec::new(),
             box_d2: Vec::new(),
             near: Vec::new(),
@@ -409,7 +407,6 @@ impl<const D: usize> KdTree<D> {
             g.hi[a].clear();
             g.shift[a].clear();
         }
-        g.uniform.clear();
         g.straddle.clear();
         g.stack.clear();
         g.stack.push(0);
@@ -422,21 +419,19 @@ impl<const D: usize> KdTree<D> {
                 continue;
             }
             if self.is_leaf(node) {
-                g.leaf.push((node - self.first_leaf) as u32);
-                g.start.push(b.start);
-                let shift: Option<[f64; D]> = (0..D)
-                    .map(|a| metric.shift(a, batch.lo[a] - b.hi[a], batch.hi[a] - b.lo[a]))
-                    .collect::<Option<Vec<f64>>>()
-                    .map(|v| std::array::from_fn(|a| v[a]));
-                if shift.is_none() {
-                    g.straddle.push(g.uniform.len() as u32);
-                }
-                g.uniform.push(shift.is_some());
+                let mut straddles = false;
                 for a in 0..D {
+                    let s = metric.shift(a, batch.lo[a] - b.hi[a], batch.hi[a] - b.lo[a]);
+                    straddles |= s.is_none();
                     g.lo[a].push(b.lo[a]);
                     g.hi[a].push(b.hi[a]);
-                    g.shift[a].push(shift.map_or(0.0, |s| s[a]));
+                    g.shift[a].push(s.unwrap_or(0.0));
                 }
+                if straddles {
+                    g.straddle.push(g.leaf.len() as u32);
+                }
+                g.leaf.push((node - self.first_leaf) as u32);
+                g.start.push(b.start);
             } else {
                 g.stack.push(2 * node + 2);
                 g.stack.push(2 * node + 1);
@@ -493,7 +488,7 @@ impl<const D: usize> KdTree<D> {
         let mut len = 0;
         for &l in &near[..n_near] {
             let (first, start) = (g.leaf[l as usize] as usize * self.slots, g.start[l as usize]);
-            let shift = leaf_shift((&g.uniform, &g.shift), l as usize);
+            let shift = leaf_shift((&g.straddle, &g.shift), l as usize);
             for b in (0..self.slots).step_by(BLOCK) {
                 let d2 = leaf_block_d2(metric, &cols, x, shift, first + b);
                 assert!(len + BLOCK <= cand.len());
@@ -615,7 +610,7 @@ impl<const D: usize> KdTree<D> {
                 continue;
             }
             let (first, start) = (leaf * self.slots, g.start[l] as usize);
-            let shift = leaf_shift((&g.uniform, &g.shift), l);
+            let shift = leaf_shift((&g.straddle, &g.shift), l);
             for b in (0..self.slots).step_by(BLOCK) {
                 let d2 = leaf_block_d2(metric, &cols, x, shift, first + b);
                 let mut inside = 0u32;
@@ -649,13 +644,14 @@ impl<const D: usize> KdTree<D> {
     }
 }
 
-/// The periodic shifts of candidate leaf `l`, where one serves each axis.
+/// The periodic shifts of candidate leaf `l`, where one serves each axis (`straddle`: the
+/// leaves without, nearly always none).
 #[inline(always)]
 fn leaf_shift<const D: usize>(
-    (uniform, shift): (&[bool], &[Vec<f64>; D]),
+    (straddle, shift): (&[u32], &[Vec<f64>; D]),
     l: usize,
 ) -> Option<[f64; D]> {
-    uniform[l].then(|| std::array::from_fn(|a| shift[a][l]))
+    (!straddle.contains(&(l as u32))).then(|| std::array::from_fn(|a| shift[a][l]))
 }
 
 /// [`block_d2`] of a leaf's block, with the leaf's shifts where one serves each axis
