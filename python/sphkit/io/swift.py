@@ -159,18 +159,18 @@ def write_snapshot(
 
     if precision not in ("double", "single"):
         raise ValueError(f"precision: must be 'double' or 'single', got {precision!r}")
-    units = {"length_cgs": 1.0, "mass_cgs": 1.0, "time_cgs": 1.0, **(units or {})}
+    units = _code_units(units)
     params = params or {}
     dim, n = sim.dim, sim.n
     gamma = Kernel(sim.kernel, dim).gamma
     real = np.float32 if precision == "single" else np.float64
     slots = sim._core.caller_slots()
     periodic = sim.boxsize is not None
-    box = np.zeros(3)
-    if periodic:
-        box[:dim] = sim.boxsize
-    else:
-        box[:dim] = np.ptp(sim._core.field("pos", slots), axis=0) if n > 1 else 1.0
+    lo = hi = 0.0
+    if not periodic and n > 1:
+        pos = sim._core.field("pos", slots)
+        lo, hi = pos.min(axis=0), pos.max(axis=0)
+    box = _box(dim, sim.boxsize, lo, hi, n)
 
     def gather(field: str) -> np.ndarray:
         # rows in the caller's order; positions as the core holds them (relative to the box
@@ -244,22 +244,18 @@ def write_snapshot_parts(
     write_snapshot(
         mine, local, params=params, params_toml=params_toml, units=units, precision=precision
     )
-    pos = local._core.field("pos", local._core.caller_slots())
+    pos = sim.f["pos"]
     lo = pos.min(axis=0) if len(pos) else np.full(sim.dim, np.inf)
     hi = pos.max(axis=0) if len(pos) else np.full(sim.dim, -np.inf)
-    counts = comm.allgather(local.n)
-    extents = comm.allgather((lo, hi))
-    comm.Barrier()  # every part is complete
+    # (collective: once it returns, every rank has written its part)
+    gathered = comm.allgather((local.n, lo, hi))
     if comm.rank == 0:
-        units = {"length_cgs": 1.0, "mass_cgs": 1.0, "time_cgs": 1.0, **(units or {})}
+        units = _code_units(units)
         periodic = sim.boxsize is not None
-        box = np.zeros(3)
-        if periodic:
-            box[: sim.dim] = sim.boxsize
-        else:
-            lo = np.min([e[0] for e in extents], axis=0)
-            hi = np.max([e[1] for e in extents], axis=0)
-            box[: sim.dim] = hi - lo if sum(counts) > 1 else 1.0
+        counts = [c for c, _, _ in gathered]
+        lo = np.min([e for _, e, _ in gathered], axis=0)
+        hi = np.max([e for _, _, e in gathered], axis=0)
+        box = _box(sim.dim, sim.boxsize, lo, hi, sum(counts))
         gamma = Kernel(sim.kernel, sim.dim).gamma
         whole = _Whole(sim, sum(counts))
         with atomic_path(path) as tmp, h5py.File(tmp, "w") as f, h5py.File(mine) as first:
@@ -290,6 +286,19 @@ def write_snapshot_parts(
             part.attrs["NumberOfParticles"] = _scalar(whole.n, np.int64)
     comm.Barrier()  # the snapshot is complete before any rank goes on
     return path
+
+
+def _code_units(units: dict | None) -> dict:
+    """The code units in cgs, 1 where not given."""
+    return {"length_cgs": 1.0, "mass_cgs": 1.0, "time_cgs": 1.0, **(units or {})}
+
+
+def _box(dim: int, boxsize, lo, hi, n: int) -> np.ndarray:
+    """``Header/BoxSize``: the periodic box, or the particles' extent ``hi - lo`` (1 for fewer
+    than two particles), padded to 3 components."""
+    box = np.zeros(3)
+    box[:dim] = boxsize if boxsize is not None else (np.asarray(hi) - lo if n > 1 else 1.0)
+    return box
 
 
 class _Whole:

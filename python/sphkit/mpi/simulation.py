@@ -250,9 +250,10 @@ class Simulation:
         return self._state_of(self._gathered())
 
     def _state_of(self, every: dict) -> dict:
-        """The core's state of the particles `every` (fields sorted by id)."""
+        """The core's state of the particles `every` (fields sorted by id, so that their caller
+        slots are 0, 1, ...)."""
         st = {core: every[ours] for core, ours in CORE_FIELDS.items()}
-        st["id"] = np.argsort(np.argsort(every["id"], kind="stable")).astype(np.uint32)
+        st["id"] = np.arange(len(every["id"]), dtype=np.uint32)
         log = self._log
         st.update(
             time=self.time,
@@ -285,26 +286,23 @@ class Simulation:
     def serial_view(self):
         """A serial :class:`sphkit.Simulation` holding this run's state bit for bit (gathered
         on every rank; collective), for the snapshot and restart writers."""
-        from ..sim.simulation import Simulation as Serial
-
-        scheme = {**self.scheme, "ordered_sums": True}
-        return Serial._restore(
-            self.state(), self.dim, self.kernel, scheme, self.boxsize, self.origin, self.ids
-        )
+        return self._serial_of(self._gathered())
 
     def local_view(self):
         """A serial :class:`sphkit.Simulation` of this rank's particles only (in the order of
-        their ids, their values bit for bit; not collective), for the writer of snapshot
-        parts."""
+        their ids, their values bit for bit; not collective), for the writers of snapshot and
+        restart parts."""
+        order = np.argsort(self.f["id"], kind="stable")
+        return self._serial_of({k: v[order] for k, v in self.f.items()})
+
+    def _serial_of(self, every: dict):
+        """The serial simulation of the particles ``every`` (fields sorted by id)."""
         from ..sim.simulation import Simulation as Serial
 
-        order = np.argsort(self.f["id"], kind="stable")
-        mine = {k: v[order] for k, v in self.f.items()}
         scheme = {**self.scheme, "ordered_sums": True}
-        ids = self.ids[mine["id"]]
-        return Serial._restore(
-            self._state_of(mine), self.dim, self.kernel, scheme, self.boxsize, self.origin, ids
-        )
+        ids = self.ids[every["id"]]
+        st = self._state_of(every)
+        return Serial._restore(st, self.dim, self.kernel, scheme, self.boxsize, self.origin, ids)
 
     @property
     def _core(self):
