@@ -238,10 +238,7 @@ pub fn force_loop<K: Kernel, const D: usize>(
                 }
                 // the leaves near the active particles, within their largest support
                 let computed = range.clone().filter(|&i| is_active(i));
-                let reach = match active {
-                    None => node_reach[leaf],
-                    Some(_) => computed.clone().map(|i| K::SUPPORT * h[i]).fold(0.0, f64::max),
-                };
+                let reach = computed.clone().map(|i| K::SUPPORT * h[i]).fold(0.0, f64::max);
                 tree.near_scan_collect(metric, leaf, computed, reach, Some(node_reach), near);
                 for (o, i) in outs.iter_mut().zip(range) {
                     if !is_active(i) {
