@@ -26,7 +26,13 @@ impl Exchange<'_> {
     /// The interval pair (i, j) is integrated over now.
     #[inline(always)]
     pub fn interval(&self, i: usize, j: usize) -> f64 {
-        self.now - self.last[i].max(self.last[j])
+        self.interval_of(self.last[i], self.last[j])
+    }
+
+    /// [`Self::interval`] from the two last evaluations.
+    #[inline(always)]
+    pub fn interval_of(&self, last_i: f64, last_j: f64) -> f64 {
+        self.now - last_i.max(last_j)
     }
 }
 

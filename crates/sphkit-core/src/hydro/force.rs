@@ -86,6 +86,12 @@ impl BinLimiter<'_> {
     /// one), so only the others are written.
     #[inline(always)]
     pub fn visit(&self, i: usize, j: usize, deepest: &mut u8) {
+        self.visit_bins(i, j, self.bins[i], self.bins[j], deepest);
+    }
+
+    /// [`Self::visit`] with the two bins given (the force loop reads them from its records).
+    #[inline(always)]
+    pub fn visit_bins(&self, i: usize, j: usize, bin_i: u8, bin_j: u8, deepest: &mut u8) {
         let (hot_i, hot_j) = self.hot.map_or((false, false), |h| (h[i], h[j]));
         if hot_i && hot_j {
             return;
@@ -95,16 +101,16 @@ impl BinLimiter<'_> {
                 adjacent[if hot_i { j } else { i }].store(true, Ordering::Relaxed);
             }
         }
-        *deepest = (*deepest).max(self.bins[j]);
-        let ask = self.bins[i].saturating_sub(self.spread);
-        if ask >= self.bins[j] && self.need[j].load(Ordering::Relaxed) < ask {
+        *deepest = (*deepest).max(bin_j);
+        let ask = bin_i.saturating_sub(self.spread);
+        if ask >= bin_j && self.need[j].load(Ordering::Relaxed) < ask {
             self.need[j].fetch_max(ask, Ordering::Relaxed);
         }
     }
 }
 
 /// One particle's inputs to the pair terms in one record, so that a neighbour's data is two
-/// cache lines instead of one line in each of ten arrays.
+/// cache lines instead of one line in each of thirteen arrays.
 #[derive(Debug, Clone, Copy)]
 struct Record<const D: usize> {
     vel: [f64; D],
@@ -117,11 +123,22 @@ struct Record<const D: usize> {
     alpha: f64,
     /// `P / (Omega rho^2)` (density-energy SPH; unused with the smoothed pressure).
     p_term: f64,
+    /// The start of its current step ([`Exchange::last`]; 0 without an exchange).
+    last: f64,
+    /// Its time bin ([`BinLimiter::bins`]; 0 without a limiter).
+    bin: u8,
+    /// Whether it is computed now.
+    active: bool,
 }
 
 impl<const D: usize> ForceInput<'_, D> {
     /// Every particle's record (tree order).
-    fn records(&self) -> Vec<Record<D>> {
+    fn records(
+        &self,
+        active: Option<&[bool]>,
+        limiter: Option<&BinLimiter<'_>>,
+        exchange: Option<&Exchange<'_>>,
+    ) -> Vec<Record<D>> {
         (0..self.mass.len())
             .into_par_iter()
             .map(|i| Record {
@@ -134,6 +151,9 @@ impl<const D: usize> ForceInput<'_, D> {
                 sound: self.sound[i],
                 alpha: self.alpha[i],
                 p_term: self.pressure[i] / (self.omega[i] * self.rho[i] * self.rho[i]),
+                last: exchange.map_or(0.0, |e| e.last[i]),
+                bin: limiter.map_or(0, |l| l.bins[i]),
+                active: active.is_none_or(|a| a[i]),
             })
             .collect()
     }
@@ -219,7 +239,7 @@ pub fn force_loop<K: Kernel, const D: usize>(
     let slices = tree.leaf_slices(&mut out);
     let pts = tree.points();
     let h = input.h;
-    let rec = input.records();
+    let rec = input.records(active, limiter, exchange);
     let smoothed = input.smoothed;
     let is_active = |i: usize| match active {
         None => true,
@@ -251,17 +271,18 @@ pub fn force_loop<K: Kernel, const D: usize>(
                         let dx = metric.separation(x, &pts[j]);
                         let r = r2.sqrt();
                         let s_ij = smoothed.map(|s| (s[i], s[j]));
-                        let (dudt, f) = pair::<K, D>(&rec[i], &rec[j], s_ij, opts, &dx, r, o);
+                        let (a, b) = (&rec[i], &rec[j]);
+                        let (dudt, f) = pair::<K, D>(a, b, s_ij, opts, &dx, r, o);
                         if let Some(l) = limiter {
-                            l.visit(i, j, &mut o.deepest);
+                            l.visit_bins(i, j, a.bin, b.bin, &mut o.deepest);
                         }
                         if let Some(ex) = exchange {
                             // the energy of the pair's interval: to i, and from j if j sleeps
-                            let de = pair_energy_rate(dudt, f, &rec[i].vel, &dx, r)
-                                * ex.interval(i, j);
+                            let de = pair_energy_rate(dudt, f, &a.vel, &dx, r)
+                                * ex.interval_of(a.last, b.last);
                             o.exchange += de;
-                            if !is_active(j) {
-                                ledger.push((j as u32, -rec[i].mass / rec[j].mass * de));
+                            if !b.active {
+                                ledger.push((j as u32, -a.mass / b.mass * de));
                             }
                         }
                     };
@@ -280,7 +301,7 @@ pub fn force_loop<K: Kernel, const D: usize>(
                             // cheaper than sorting records; r^2 is recomputed (the same bits)
                             pairs.clear();
                             tree.near_pairs(metric, x, hi, node_reach, near, |j, r2| {
-                                if inside(j, r2) {
+                                    if inside(j, r2) {
                                     pairs.push((keys[j] as u64) << 32 | j as u64);
                                 }
                             });
