@@ -153,7 +153,7 @@ impl<const D: usize> ForceInput<'_, D> {
                 p_term: self.pressure[i] / (self.omega[i] * self.rho[i] * self.rho[i]),
                 last: exchange.map_or(0.0, |e| e.last[i]),
                 bin: limiter.map_or(0, |l| l.bins[i]),
-                active: active.is_none_or(|a| a[i]),
+                active: active.map_or(true, |a| a[i]),
             })
             .collect()
     }
