@@ -1,7 +1,7 @@
 //! Criterion benchmarks of the kd-tree: build, kNN (k = 32, every point) and radius queries,
 //! with the `kiddo` crate (v6, `ImmutableKdTree`) as the Rust yardstick on the same points.
 //!
-//! N = 1e5 uniform points in the unit cube (3D, seeded xorshift). Throughput is in particles
+//! N = 1e5 uniform points in the unit cube (3D, seeded xorshift); the build also at 1e6. Throughput is in particles
 //! per second (criterion's `elem/s`). Both libraries use the global rayon pool (all cores, or
 //! `RAYON_NUM_THREADS`); kiddo's batch queries are parallel by default.
 //!
@@ -57,18 +57,25 @@ fn sphkit_tree(points: &[[f64; 3]]) -> KdTree<3> {
 }
 
 fn bench_build(c: &mut Criterion) {
-    let points = uniform_points(N, 42);
     let mut g = c.benchmark_group("build");
-    g.sample_size(10).throughput(Throughput::Elements(N as u64));
-    g.bench_function(BenchmarkId::new("sphkit", N), |b| b.iter(|| sphkit_tree(black_box(&points))));
-    g.bench_function(BenchmarkId::new("kiddo", N), |b| b.iter(|| kiddo_tree(black_box(&points))));
-    // refit: the same tree over slightly moved points (a drift), instead of a rebuild
-    let mut tree = sphkit_tree(&points);
-    let moved: Vec<[f64; 3]> =
-        tree.points().iter().map(|p| p.map(|x| (x + 1e-4).clamp(0.0, 1.0))).collect();
-    g.bench_function(BenchmarkId::new("sphkit_refit", N), |b| {
-        b.iter(|| tree.refit(black_box(&moved)).unwrap())
-    });
+    g.sample_size(10);
+    for n in [N, 10 * N] {
+        let points = uniform_points(n, 42);
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_function(BenchmarkId::new("sphkit", n), |b| {
+            b.iter(|| sphkit_tree(black_box(&points)))
+        });
+        g.bench_function(BenchmarkId::new("kiddo", n), |b| {
+            b.iter(|| kiddo_tree(black_box(&points)))
+        });
+        // refit: the same tree over slightly moved points (a drift), instead of a rebuild
+        let mut tree = sphkit_tree(&points);
+        let moved: Vec<[f64; 3]> =
+            tree.points().iter().map(|p| p.map(|x| (x + 1e-4).clamp(0.0, 1.0))).collect();
+        g.bench_function(BenchmarkId::new("sphkit_refit", n), |b| {
+            b.iter(|| tree.refit(black_box(&moved)).unwrap())
+        });
+    }
     g.finish();
 }
 

@@ -20,7 +20,7 @@ pub(super) fn build<const D: usize>(
     }
     // partition (point, index) records rather than indices into the points: the splits then
     // read contiguous memory instead of chasing indices
-    let mut records: Vec<([f64; D], u32)> =
+    let mut records: Vec<Record<D>> =
         points.par_iter().enumerate().map(|(i, &p)| (p, i as u32)).collect();
     partition(&mut records, depth);
     let sorted: Vec<[f64; D]> = records.par_iter().map(|r| r.0).collect();
@@ -43,24 +43,92 @@ pub(super) fn refit<const D: usize>(tree: &mut KdTree<D>, points: &[[f64; D]]) {
     tree.cols = columns(&tree.points, &tree.nodes[tree.first_leaf..], tree.slots);
 }
 
+/// A point and its caller's index, the unit the splits move.
+type Record<const D: usize> = ([f64; D], u32);
+
 /// Reorder the records so that each of the `2^levels` leaves owns a contiguous, balanced range.
-fn partition<const D: usize>(records: &mut [([f64; D], u32)], levels: u32) {
-    if levels == 0 || records.len() <= 1 {
+fn partition<const D: usize>(records: &mut [Record<D>], levels: u32) {
+    let bounds = bounds(records.iter().map(|r| &r.0));
+    let mut coords = vec![0.0; records.len()];
+    split(Work { records, coords: &mut coords }, levels, bounds);
+}
+
+/// A range of records and space for their coordinates along one axis (split alongside them,
+/// so that the two halves of a split can be worked on in parallel).
+struct Work<'a, const D: usize> {
+    records: &'a mut [Record<D>],
+    coords: &'a mut [f64],
+}
+
+impl<'a, const D: usize> Work<'a, D> {
+    fn split_at(self, mid: usize) -> (Work<'a, D>, Work<'a, D>) {
+        let (r0, r1) = self.records.split_at_mut(mid);
+        let (c0, c1) = self.coords.split_at_mut(mid);
+        (Work { records: r0, coords: c0 }, Work { records: r1, coords: c1 })
+    }
+}
+
+/// [`partition`] of records whose bounding box is `(lo, hi)`: the range is split at its middle
+/// along the box's widest axis.
+fn split<const D: usize>(w: Work<'_, D>, levels: u32, (lo, hi): ([f64; D], [f64; D])) {
+    let n = w.records.len();
+    if levels == 0 || n <= 1 {
         return;
     }
-    let (lo, hi) = bounds(records.iter().map(|r| &r.0));
     let axis = (0..D).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
-    let mid = records.len() / 2;
-    // coordinates are finite (checked), so the plain comparison is a total order
-    records.select_nth_unstable_by(mid, |a, b| {
-        a.0[axis].partial_cmp(&b.0[axis]).unwrap_or(std::cmp::Ordering::Equal)
-    });
-    let (left, right) = records.split_at_mut(mid);
-    if left.len() + right.len() > PARALLEL_SPLIT {
-        rayon::join(|| partition(left, levels - 1), || partition(right, levels - 1));
+    let mid = n / 2;
+    split_at_median(&mut *w.records, &mut *w.coords, axis, mid);
+    let (left, right) = w.split_at(mid);
+    // (the leaves' boxes are the nodes' business, not the splits')
+    let box_of = |w: &Work<'_, D>| match levels {
+        1 => (lo, hi),
+        _ => bounds(w.records.iter().map(|r| &r.0)),
+    };
+    let boxes = (box_of(&left), box_of(&right));
+    if n > PARALLEL_SPLIT {
+        rayon::join(|| split(left, levels - 1, boxes.0), || split(right, levels - 1, boxes.1));
     } else {
-        partition(left, levels - 1);
-        partition(right, levels - 1);
+        split(left, levels - 1, boxes.0);
+        split(right, levels - 1, boxes.1);
+    }
+}
+
+/// Put the `mid` records of smallest coordinate `axis` first: the median value m is selected
+/// on a copy of the coordinates, then one Lomuto pass moves every record below m, and as many
+/// equal to m as the count needs, to the front, without a branch on the comparison (a
+/// partition's branches are coin flips): each record is swapped with the first of those that
+/// stay behind, and that boundary advances if it moves forward.
+fn split_at_median<const D: usize>(
+    records: &mut [Record<D>],
+    coords: &mut [f64],
+    axis: usize,
+    mid: usize,
+) {
+    for (c, r) in coords.iter_mut().zip(records.iter()) {
+        *c = r.0[axis];
+    }
+    let (below, &mut m, _) = coords.select_nth_unstable_by(mid, f64::total_cmp);
+    // the records equal to m that go left: those of the `mid` smallest that are not below m
+    let mut equal_left = mid - below.iter().filter(|&&x| x < m).count();
+    let mut front = 0;
+    for i in 0..records.len() {
+        let x = records[i].0[axis];
+        let equal = x == m;
+        let left = (x < m) | (equal & (equal_left > 0));
+        equal_left -= usize::from(equal & left);
+        records.swap(front, i);
+        front += usize::from(left);
+    }
+    debug_assert_eq!(front, mid);
+}
+
+/// Grow a bounding box to hold `p` (finite: the plain comparisons are single min/max
+/// instructions, where `f64::min` also handles NaN).
+#[inline(always)]
+fn extend<const D: usize>((lo, hi): &mut ([f64; D], [f64; D]), p: &[f64; D]) {
+    for a in 0..D {
+        lo[a] = if p[a] < lo[a] { p[a] } else { lo[a] };
+        hi[a] = if p[a] > hi[a] { p[a] } else { hi[a] };
     }
 }
 
@@ -81,15 +149,11 @@ fn columns<const D: usize>(points: &[[f64; D]], leaves: &[Node<D>], slots: usize
 
 /// Bounding box of some points (inverted, +inf..-inf, when there are none).
 fn bounds<'a, const D: usize>(pts: impl Iterator<Item = &'a [f64; D]>) -> ([f64; D], [f64; D]) {
-    let mut lo = [f64::INFINITY; D];
-    let mut hi = [f64::NEG_INFINITY; D];
+    let mut bounds = ([f64::INFINITY; D], [f64::NEG_INFINITY; D]);
     for p in pts {
-        for a in 0..D {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
+        extend(&mut bounds, p);
     }
-    (lo, hi)
+    bounds
 }
 
 /// Ranges and bounding boxes of all nodes, leaves first, then each level from its children.
