@@ -18,14 +18,11 @@ pub(super) fn build<const D: usize>(
     while n.div_ceil(1usize << depth) > leafsize {
         depth += 1;
     }
-    // partition (point, index) records rather than indices into the points: the splits then
-    // read contiguous memory instead of chasing indices
-    let mut records: Vec<Record<D>> =
-        points.par_iter().enumerate().map(|(i, &p)| (p, i as u32)).collect();
-    partition(&mut records, depth);
-    let sorted: Vec<[f64; D]> = records.par_iter().map(|r| r.0).collect();
-    let perm: Vec<u32> = records.par_iter().map(|r| r.1).collect();
-    drop(records);
+    // the points and their caller's indices are moved together, in place: the splits read
+    // contiguous memory instead of chasing indices, and nothing is copied out afterwards
+    let mut sorted = points.to_vec();
+    let mut perm: Vec<u32> = (0..n as u32).collect();
+    partition(&mut sorted, &mut perm, depth);
     let nodes = node_boxes(&sorted, depth);
     let first_leaf = (1usize << depth) - 1;
     let slots = n.div_ceil(1usize << depth).div_ceil(BLOCK).max(1) * BLOCK;
@@ -43,46 +40,46 @@ pub(super) fn refit<const D: usize>(tree: &mut KdTree<D>, points: &[[f64; D]]) {
     tree.cols = columns(&tree.points, &tree.nodes[tree.first_leaf..], tree.slots);
 }
 
-/// A point and its caller's index, the unit the splits move.
-type Record<const D: usize> = ([f64; D], u32);
-
-/// Reorder the records so that each of the `2^levels` leaves owns a contiguous, balanced range.
-fn partition<const D: usize>(records: &mut [Record<D>], levels: u32) {
-    let bounds = bounds(records.iter().map(|r| &r.0));
-    let mut coords = vec![0.0; records.len()];
-    split(Work { records, coords: &mut coords }, levels, bounds);
+/// Reorder the points (and their indices alike) so that each of the `2^levels` leaves owns a
+/// contiguous, balanced range.
+fn partition<const D: usize>(points: &mut [[f64; D]], index: &mut [u32], levels: u32) {
+    let bounds = bounds(points.iter());
+    let mut coords = vec![0.0; points.len()];
+    split(Work { points, index, coords: &mut coords }, levels, bounds);
 }
 
-/// A range of records and space for their coordinates along one axis (split alongside them,
-/// so that the two halves of a split can be worked on in parallel).
+/// A range of points, their indices and space for their coordinates along one axis (split
+/// alongside them, so that the two halves of a split can be worked on in parallel).
 struct Work<'a, const D: usize> {
-    records: &'a mut [Record<D>],
+    points: &'a mut [[f64; D]],
+    index: &'a mut [u32],
     coords: &'a mut [f64],
 }
 
 impl<'a, const D: usize> Work<'a, D> {
     fn split_at(self, mid: usize) -> (Work<'a, D>, Work<'a, D>) {
-        let (r0, r1) = self.records.split_at_mut(mid);
+        let (p0, p1) = self.points.split_at_mut(mid);
+        let (i0, i1) = self.index.split_at_mut(mid);
         let (c0, c1) = self.coords.split_at_mut(mid);
-        (Work { records: r0, coords: c0 }, Work { records: r1, coords: c1 })
+        (Work { points: p0, index: i0, coords: c0 }, Work { points: p1, index: i1, coords: c1 })
     }
 }
 
-/// [`partition`] of records whose bounding box is `(lo, hi)`: the range is split at its middle
+/// [`partition`] of points whose bounding box is `(lo, hi)`: the range is split at its middle
 /// along the box's widest axis.
-fn split<const D: usize>(w: Work<'_, D>, levels: u32, (lo, hi): ([f64; D], [f64; D])) {
-    let n = w.records.len();
+fn split<const D: usize>(mut w: Work<'_, D>, levels: u32, (lo, hi): ([f64; D], [f64; D])) {
+    let n = w.points.len();
     if levels == 0 || n <= 1 {
         return;
     }
     let axis = (0..D).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
     let mid = n / 2;
-    split_at_median(&mut *w.records, &mut *w.coords, axis, mid);
+    split_at_median(&mut w, axis, mid);
     let (left, right) = w.split_at(mid);
     // (the leaves' boxes are the nodes' business, not the splits')
     let box_of = |w: &Work<'_, D>| match levels {
         1 => (lo, hi),
-        _ => bounds(w.records.iter().map(|r| &r.0)),
+        _ => bounds(w.points.iter()),
     };
     let boxes = (box_of(&left), box_of(&right));
     if n > PARALLEL_SPLIT {
@@ -93,30 +90,27 @@ fn split<const D: usize>(w: Work<'_, D>, levels: u32, (lo, hi): ([f64; D], [f64;
     }
 }
 
-/// Put the `mid` records of smallest coordinate `axis` first: the median value m is selected
-/// on a copy of the coordinates, then one Lomuto pass moves every record below m, and as many
-/// equal to m as the count needs, to the front, without a branch on the comparison (a
-/// partition's branches are coin flips): each record is swapped with the first of those that
-/// stay behind, and that boundary advances if it moves forward.
-fn split_at_median<const D: usize>(
-    records: &mut [Record<D>],
-    coords: &mut [f64],
-    axis: usize,
-    mid: usize,
-) {
-    for (c, r) in coords.iter_mut().zip(records.iter()) {
-        *c = r.0[axis];
+/// Put the `mid` points of smallest coordinate `axis` first (their indices alike): the median
+/// value m is selected on a copy of the coordinates, then one Lomuto pass moves every point
+/// below m, and as many equal to m as the count needs, to the front, without a branch on the
+/// comparison (a partition's branches are coin flips): each point is swapped with the first of
+/// those that stay behind, and that boundary advances if it moves forward.
+fn split_at_median<const D: usize>(w: &mut Work<'_, D>, axis: usize, mid: usize) {
+    let (points, index, coords) = (&mut *w.points, &mut *w.index, &mut *w.coords);
+    for (c, p) in coords.iter_mut().zip(points.iter()) {
+        *c = p[axis];
     }
     let (below, &mut m, _) = coords.select_nth_unstable_by(mid, f64::total_cmp);
-    // the records equal to m that go left: those of the `mid` smallest that are not below m
+    // the points equal to m that go left: those of the `mid` smallest that are not below m
     let mut equal_left = mid - below.iter().filter(|&&x| x < m).count();
     let mut front = 0;
-    for i in 0..records.len() {
-        let x = records[i].0[axis];
+    for i in 0..points.len() {
+        let x = points[i][axis];
         let equal = x == m;
         let left = (x < m) | (equal & (equal_left > 0));
         equal_left -= usize::from(equal & left);
-        records.swap(front, i);
+        points.swap(front, i);
+        index.swap(front, i);
         front += usize::from(left);
     }
     debug_assert_eq!(front, mid);
