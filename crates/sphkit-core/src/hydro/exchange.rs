@@ -23,15 +23,10 @@ pub struct Exchange<'a> {
 
 impl Exchange<'_> {
     // dt_ij = t - max(t_i, t_j)
-    /// The interval pair (i, j) is integrated over now.
+    /// The interval a pair is integrated over now, from its two particles' last evaluations
+    /// (`last[i]`, `last[j]`).
     #[inline(always)]
-    pub fn interval(&self, i: usize, j: usize) -> f64 {
-        self.interval_of(self.last[i], self.last[j])
-    }
-
-    /// [`Self::interval`] from the two last evaluations.
-    #[inline(always)]
-    pub fn interval_of(&self, last_i: f64, last_j: f64) -> f64 {
+    pub fn interval(&self, last_i: f64, last_j: f64) -> f64 {
         self.now - last_i.max(last_j)
     }
 }
@@ -72,9 +67,9 @@ mod tests {
     fn a_pair_is_integrated_since_the_later_evaluation() {
         let last = [0.0, 0.25, 0.5];
         let x = Exchange { last: &last, now: 1.0 };
-        assert_eq!(x.interval(0, 1), 0.75);
-        assert_eq!(x.interval(1, 0), 0.75);
-        assert_eq!(x.interval(0, 2), 0.5);
+        assert_eq!(x.interval(last[0], last[1]), 0.75);
+        assert_eq!(x.interval(last[1], last[0]), 0.75);
+        assert_eq!(x.interval(last[0], last[2]), 0.5);
         let mut u = [1.0, 2.0, 3.0];
         apply_ledger(&mut u, &[vec![(2, 0.5)], vec![(0, -1.0), (2, 0.25)]]);
         assert_eq!(u, [0.0, 2.0, 3.75]);

@@ -110,7 +110,7 @@ impl BinLimiter<'_> {
 }
 
 /// One particle's inputs to the pair terms in one record, so that a neighbour's data is two
-/// cache lines instead of one line in each of thirteen arrays.
+/// cache lines instead of one line in each of a dozen arrays.
 #[derive(Debug, Clone, Copy)]
 struct Record<const D: usize> {
     vel: [f64; D],
@@ -241,10 +241,7 @@ pub fn force_loop<K: Kernel, const D: usize>(
     let h = input.h;
     let rec = input.records(active, limiter, exchange);
     let smoothed = input.smoothed;
-    let is_active = |i: usize| match active {
-        None => true,
-        Some(a) => a[i],
-    };
+    let is_active = |i: usize| rec[i].active;
     let ledger = with_metric!(tree, metric => {
         slices.into_par_iter().enumerate().map_init(
             || (NearScan::default(), Vec::<u64>::new()),
@@ -279,7 +276,7 @@ pub fn force_loop<K: Kernel, const D: usize>(
                         if let Some(ex) = exchange {
                             // the energy of the pair's interval: to i, and from j if j sleeps
                             let de = pair_energy_rate(dudt, f, &a.vel, &dx, r)
-                                * ex.interval_of(a.last, b.last);
+                                * ex.interval(a.last, b.last);
                             o.exchange += de;
                             if !b.active {
                                 ledger.push((j as u32, -a.mass / b.mass * de));
@@ -301,7 +298,7 @@ pub fn force_loop<K: Kernel, const D: usize>(
                             // cheaper than sorting records; r^2 is recomputed (the same bits)
                             pairs.clear();
                             tree.near_pairs(metric, x, hi, node_reach, near, |j, r2| {
-                                    if inside(j, r2) {
+                                if inside(j, r2) {
                                     pairs.push((keys[j] as u64) << 32 | j as u64);
                                 }
                             });
