@@ -8,7 +8,8 @@ use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sphkit_core::domain::{self, Domain, ForceFields};
+use sphkit_core::domain::{self, BinFields, Domain, ForceFields};
+use sphkit_core::integrate::blocks::Predicted;
 use sphkit_core::hydro::pressure_energy::Smoothed;
 use sphkit_core::space::as_points;
 use sphkit_core::{with_dim, KernelKind};
@@ -18,7 +19,10 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(domain_forces, m)?)?;
     m.add_function(wrap_pyfunction!(domain_kick, m)?)?;
     m.add_function(wrap_pyfunction!(domain_drift, m)?)?;
-    m.add_function(wrap_pyfunction!(domain_timesteps, m)?)
+    m.add_function(wrap_pyfunction!(domain_timesteps, m)?)?;
+    m.add_function(wrap_pyfunction!(domain_limit, m)?)?;
+    m.add_function(wrap_pyfunction!(domain_kick_each, m)?)?;
+    m.add_function(wrap_pyfunction!(domain_drift_blocks, m)?)
 }
 
 /// The array `name` of `d` (float64, contiguous).
@@ -48,9 +52,10 @@ fn flat<const D: usize>(v: Vec<[f64; D]>) -> Vec<f64> {
 }
 
 /// The density pass: `h, rho, omega, div_v, curl_v, neighbours, energy, correction, alpha,
-/// searched` of the owned particles.
+/// searched` of the owned particles (`since`: each one's time since its last evaluation, for
+/// the viscosity switch).
 #[pyfunction]
-#[pyo3(signature = (dim, kernel, opts, boxsize, fields, dt))]
+#[pyo3(signature = (dim, kernel, opts, boxsize, fields))]
 fn domain_density<'py>(
     py: Python<'py>,
     dim: usize,
@@ -58,15 +63,14 @@ fn domain_density<'py>(
     opts: Option<&Bound<'py, PyDict>>,
     boxsize: Option<Vec<f64>>,
     fields: &Bound<'py, PyDict>,
-    dt: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let kernel = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
     let o = options(opts)?;
-    arrays!(fields; pos: f64, mass: f64, id: u32, owned: bool, vel: f64, u: f64, h: f64, alpha: f64, div_v: f64);
+    arrays!(fields; pos: f64, mass: f64, id: u32, owned: bool, vel: f64, u: f64, h: f64, alpha: f64, div_v: f64, since: f64);
     let out = run(py, || {
         with_dim!(dim, D => {
             let d = Domain { pos: as_points::<D>(pos)?, mass, id, owned, boxsize: boxsize_array(&boxsize)? };
-            domain::density_pass::<D>(kernel, &o, &d, as_points::<D>(vel)?, u, h, alpha, div_v, dt)
+            domain::density_pass::<D>(kernel, &o, &d, as_points::<D>(vel)?, u, h, alpha, div_v, since)
         })
     })?;
     let r = PyDict::new(py);
@@ -90,9 +94,12 @@ fn domain_density<'py>(
 }
 
 /// The force pass: `acc` (flat), `dudt`, `v_sig`, `dalpha`, `pressure`, `sound` of the owned
-/// particles.
+/// particles. With individual time steps (`bin`, `evaluated` and, with total-energy kicks,
+/// `last` among the fields; `now` the time), also `deepest`, `need` (every particle's
+/// requested bin, halo copies' for their owners), `exchange` and the ledger of energies given
+/// to sleeping neighbours: `ledger_j` (domain index), `ledger_i` (the giver's id), `ledger_de`.
 #[pyfunction]
-#[pyo3(signature = (dim, kernel, opts, boxsize, fields))]
+#[pyo3(signature = (dim, kernel, opts, boxsize, fields, now=None))]
 fn domain_forces<'py>(
     py: Python<'py>,
     dim: usize,
@@ -100,6 +107,7 @@ fn domain_forces<'py>(
     opts: Option<&Bound<'py, PyDict>>,
     boxsize: Option<Vec<f64>>,
     fields: &Bound<'py, PyDict>,
+    now: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let kernel = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
     let o = options(opts)?;
@@ -110,21 +118,52 @@ fn domain_forces<'py>(
         .zip(correction)
         .map(|(&e, &c)| Smoothed { energy: e, correction: c })
         .collect();
+    let blocks = fields.contains("bin")?;
+    let (bin, evaluated, last) = if blocks {
+        let bin = array::<u8>(fields, "bin")?;
+        let evaluated = array::<bool>(fields, "evaluated")?;
+        let last =
+            if fields.contains("last")? { Some(array::<f64>(fields, "last")?) } else { None };
+        (Some(bin), Some(evaluated), last)
+    } else {
+        (None, None, None)
+    };
+    let bins = match (&bin, &evaluated) {
+        (Some(b), Some(e)) => Some(BinFields {
+            bins: slice(b, "bin")?,
+            evaluated: slice(e, "evaluated")?,
+            last: last.as_ref().map(|l| slice(l, "last")).transpose()?,
+            now: now.ok_or_else(|| PyValueError::new_err("domain: bins need now"))?,
+        }),
+        _ => None,
+    };
     let out = run(py, || {
         with_dim!(dim, D => {
             let d = Domain { pos: as_points::<D>(pos)?, mass, id, owned, boxsize: boxsize_array(&boxsize)? };
             let f = ForceFields {
                 vel: as_points::<D>(vel)?, u, h, rho, omega, smoothed: &smoothed, alpha, div_v, curl_v,
             };
-            let out = domain::force_pass::<D>(kernel, &o, &d, &f)?;
-            Ok((flat(out.acc), [out.dudt, out.v_sig, out.dalpha, out.pressure, out.sound]))
+            let out = domain::force_pass::<D>(kernel, &o, &d, &f, bins.as_ref())?;
+            let scalars = [out.dudt, out.v_sig, out.dalpha, out.pressure, out.sound];
+            Ok((flat(out.acc), scalars, (out.deepest, out.need, out.exchange, out.ledger)))
         })
     })?;
-    let (acc, scalars) = out;
+    let (acc, scalars, (deepest, need, exchange, ledger)) = out;
     let r = PyDict::new(py);
     r.set_item("acc", acc.into_pyarray(py))?;
     for (name, v) in ["dudt", "v_sig", "dalpha", "pressure", "sound"].into_iter().zip(scalars) {
         r.set_item(name, v.into_pyarray(py))?;
+    }
+    if blocks {
+        r.set_item("deepest", deepest.into_pyarray(py))?;
+        r.set_item("need", need.into_pyarray(py))?;
+        r.set_item("exchange", exchange.into_pyarray(py))?;
+        let j: Vec<u32> = ledger.iter().map(|e| e.0).collect();
+        let i: Vec<u32> = ledger.iter().map(|e| e.1).collect();
+        let de: Vec<f64> = ledger.iter().map(|e| e.2).collect();
+        r.set_item("ledger_j", j.into_pyarray(py))?;
+        r.set_item("ledger_i", i.into_pyarray(py))?;
+        r.set_item("ledger_de", de.into_pyarray(py))?;
     }
     Ok(r)
 }
@@ -196,4 +235,84 @@ fn domain_timesteps<'py>(
         || with_dim!(dim, D => Ok(domain::timesteps::<D>(&o, h, v_sig, as_points::<D>(acc)?, u, dudt, u_floor))),
     )?;
     Ok(dt.into_pyarray(py))
+}
+
+/// The limiter's walk at a segment's start: `(deepest, need)` (see `domain::blocks::limit_pass`).
+#[pyfunction]
+#[pyo3(signature = (dim, kernel, boxsize, fields))]
+fn domain_limit<'py>(
+    py: Python<'py>,
+    dim: usize,
+    kernel: &str,
+    boxsize: Option<Vec<f64>>,
+    fields: &Bound<'py, PyDict>,
+) -> PyResult<(Bound<'py, numpy::PyArray1<u8>>, Bound<'py, numpy::PyArray1<u8>>)> {
+    let kernel = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
+    arrays!(fields; pos: f64, mass: f64, id: u32, owned: bool, h: f64, bin: u8);
+    let (deepest, need) = run(py, || {
+        with_dim!(dim, D => {
+            let d = Domain { pos: as_points::<D>(pos)?, mass, id, owned, boxsize: boxsize_array(&boxsize)? };
+            domain::blocks::limit_pass::<D>(kernel, &d, h, bin)
+        })
+    })?;
+    Ok((deepest.into_pyarray(py), need.into_pyarray(py)))
+}
+
+/// Kicks of the particles `which` by their own `dt`: new `(vel, u, alpha)`.
+#[pyfunction]
+#[pyo3(signature = (dim, opts, fields))]
+fn domain_kick_each<'py>(
+    py: Python<'py>,
+    dim: usize,
+    opts: Option<&Bound<'py, PyDict>>,
+    fields: &Bound<'py, PyDict>,
+) -> PyResult<Kicked<'py>> {
+    let o = options(opts)?;
+    arrays!(fields; vel: f64, u: f64, alpha: f64, acc: f64, dudt: f64, dalpha: f64, dt: f64, which: bool);
+    let (mut vel, mut u, mut alpha) = (vel.to_vec(), u.to_vec(), alpha.to_vec());
+    run(py, || {
+        with_dim!(dim, D => {
+            let v = sphkit_core::space::as_points_mut::<D>(&mut vel)?;
+            let rates = (as_points::<D>(acc)?, dudt, dalpha);
+            domain::blocks::kick_each::<D>(&o, v, &mut u, &mut alpha, rates, dt, which);
+            Ok(())
+        })
+    })?;
+    Ok((vel.into_pyarray(py), u.into_pyarray(py), alpha.into_pyarray(py)))
+}
+
+/// The drift of individual time steps by `dt`: new `pos`, `vel_pred` (flat), `u_pred`, `rho`,
+/// `h`.
+#[pyfunction]
+#[pyo3(signature = (dim, fields, dt, boxsize))]
+fn domain_drift_blocks<'py>(
+    py: Python<'py>,
+    dim: usize,
+    fields: &Bound<'py, PyDict>,
+    dt: f64,
+    boxsize: Option<Vec<f64>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    arrays!(fields; pos: f64, vel: f64, vel_pred: f64, acc: f64, u_pred: f64, dudt: f64, rho: f64, h: f64, div_v: f64);
+    let (mut p, mut vp, mut up) = (pos.to_vec(), vel_pred.to_vec(), u_pred.to_vec());
+    let (mut rho, mut h) = (rho.to_vec(), h.to_vec());
+    run(py, || {
+        with_dim!(dim, D => {
+            let predicted = Predicted {
+                vel_pred: sphkit_core::space::as_points_mut::<D>(&mut vp)?,
+                u_pred: &mut up,
+                rho: &mut rho,
+                h: &mut h,
+            };
+            let rates = (as_points::<D>(vel)?, as_points::<D>(acc)?, dudt, div_v);
+            let pos = sphkit_core::space::as_points_mut::<D>(&mut p)?;
+            domain::blocks::drift::<D>(pos, predicted, rates, dt, boxsize_array(&boxsize)?)
+        })
+    })?;
+    let r = PyDict::new(py);
+    r.set_item("pos", p.into_pyarray(py))?;
+    r.set_item("vel_pred", vp.into_pyarray(py))?;
+    r.set_item("u_pred", up.into_pyarray(py))?;
+    r.set_item("rho", rho.into_pyarray(py))?;
+    r.set_item("h", h.into_pyarray(py))?;
+    Ok(r)
 }

@@ -7,11 +7,16 @@
 //! A step of the kick-drift-kick leapfrog with a global time step, per domain: [`kick`],
 //! [`drift`], the halo of positions and predicted v, u; [`density_pass`]; the halo of the
 //! densities; [`force_pass`]; [`kick`]; [`timesteps`] (the global step is their minimum).
+//! Individual time steps use the same passes on the active particles, with the parts in
+//! [`blocks`] (the drift of the predictions, kicks of chosen particles, the limiter's walk).
+
+pub mod blocks;
 
 use crate::error::{Result, SphError};
 use crate::hydro::density::{density_loop, DensityOut};
 use crate::hydro::derived;
-use crate::hydro::force::{force_loop, ForceInput};
+use crate::hydro::exchange::Exchange;
+use crate::hydro::force::{force_loop, BinLimiter, ForceInput};
 use crate::hydro::pressure_energy::Smoothed;
 use crate::hydro::viscosity::{kicked_alpha, switch_rate};
 use crate::hydro::{Formulation, HydroOptions, Switch};
@@ -22,6 +27,7 @@ use crate::smoothing::HRhoOptions;
 use crate::space::Periodic;
 use crate::tree::{KdTree, DEFAULT_LEAFSIZE};
 use rayon::prelude::*;
+use std::sync::atomic::AtomicU8;
 
 /// A domain's particles (owned first or not: `owned` says which), in any order.
 pub struct Domain<'a, const D: usize> {
@@ -76,6 +82,31 @@ pub struct ForcePass<const D: usize> {
     pub pressure: Vec<f64>,
     /// Sound speeds the forces used.
     pub sound: Vec<f64>,
+    /// Individual time steps: the deepest bin among each owned particle's neighbours (else
+    /// empty).
+    pub deepest: Vec<u8>,
+    /// ... the bin each particle is asked for by the owned ones (halo copies' requests go to
+    /// their owners; else empty).
+    pub need: Vec<u8>,
+    /// ... with total-energy kicks, each owned particle's energy from the pairwise exchange
+    /// (else empty).
+    pub exchange: Vec<f64>,
+    /// ... and the energies given to the sleeping neighbours: `(domain index of j, id of the
+    /// giver i, energy per unit mass of j)`, in no particular order (the receiver sorts them).
+    pub ledger: Vec<(u32, u32, f64)>,
+}
+
+/// The time-bin state the force pass of individual time steps needs of every particle (owned
+/// and halo), in the domain's order.
+pub struct BinFields<'a> {
+    /// Time bins.
+    pub bins: &'a [u8],
+    /// Which particles are evaluated now (on any rank).
+    pub evaluated: &'a [bool],
+    /// With total-energy kicks: the start of each one's current step (else None).
+    pub last: Option<&'a [f64]>,
+    /// The time of this evaluation.
+    pub now: f64,
 }
 
 /// What the force pass needs of every particle (owned and halo), in the domain's order.
@@ -133,7 +164,8 @@ fn put_back<T: Copy + Send>(inverse: &[usize], f: impl Fn(usize) -> T + Sync) ->
 
 /// The density loop of the owned particles: the h-rho iteration from `h_prev`, div v, curl v
 /// (of `vel`), the smoothed energy of `u` (pressure-energy SPH) and the Cullen & Dehnen switch
-/// from `alpha` and the last `div_v`, `dt` ago (as the serial step does).
+/// from `alpha` and the last `div_v`, `since[i]` ago (as the serial step does). With
+/// individual time steps, "owned" is the owned particles that are active now.
 #[allow(clippy::too_many_arguments)]
 pub fn density_pass<const D: usize>(
     kernel: KernelKind,
@@ -144,7 +176,7 @@ pub fn density_pass<const D: usize>(
     h_prev: &[f64],
     alpha: &[f64],
     old_div_v: &[f64],
-    dt: f64,
+    since: &[f64],
 ) -> Result<DensityPass> {
     let (tree, perm) = tree_of(d)?;
     let hopts = HRhoOptions { eta: opts.eta, tol: opts.h_tol, max_iter: 100 };
@@ -167,11 +199,12 @@ pub fn density_pass<const D: usize>(
     with_kernel!(kernel, K => crate::particles::check_support_in_box(&tree, &h_new, K::SUPPORT))?;
     let alpha_t = take(alpha, &perm);
     let old_t = take(old_div_v, &perm);
+    let since_t = take(since, &perm);
     let switched: Vec<f64> = (0..dens.len())
         .into_par_iter()
         .map(|t| {
             if owned[t] && opts.switch == Switch::CullenDehnen {
-                derived::switched_alpha(opts, &dens[t], old_t[t], alpha_t[t], u_t[t], dt)
+                derived::switched_alpha(opts, &dens[t], old_t[t], alpha_t[t], u_t[t], since_t[t])
             } else {
                 alpha_t[t]
             }
@@ -193,12 +226,14 @@ pub fn density_pass<const D: usize>(
 
 /// The force loop of the owned particles over pairs with `r < max(h_i, h_j)`: every particle's
 /// pressure and sound speed from its fields, then accelerations, du/dt, signal velocities and
-/// the Morris & Monaghan switch's rate.
+/// the Morris & Monaghan switch's rate. With `bins` (individual time steps), the limiter's
+/// neighbour bins and requests and, with total-energy kicks, the pairwise energy exchange.
 pub fn force_pass<const D: usize>(
     kernel: KernelKind,
     opts: &HydroOptions,
     d: &Domain<'_, D>,
     f: &ForceFields<'_, D>,
+    bins: Option<&BinFields<'_>>,
 ) -> Result<ForcePass<D>> {
     let (tree, perm) = tree_of(d)?;
     let (mass, id, owned) = (take(d.mass, &perm), take(d.id, &perm), take(d.owned, &perm));
@@ -227,9 +262,39 @@ pub fn force_pass<const D: usize>(
             sound: &sound,
             alpha: &alpha_eff,
         };
-        force_loop::<K, D>(&tree, &input, opts, &node_reach, Some(&owned), None, Some(&id), None).0
+        let bin_t = bins.map(|b| take(b.bins, &perm));
+        let need: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
+        let limiter = bin_t.as_ref().map(|b| BinLimiter {
+            bins: b,
+            need: &need,
+            spread: crate::integrate::blocks::SPREAD,
+            hot: None,
+            adjacent: None,
+        });
+        let evaluated = bins.map(|b| take(b.evaluated, &perm));
+        let last = bins.and_then(|b| b.last).map(|l| take(l, &perm));
+        let exchange = last.as_ref().map(|last| Exchange {
+            last,
+            now: bins.map_or(0.0, |b| b.now),
+            evaluated: evaluated.as_deref(),
+        });
+        let (out, ledger) = force_loop::<K, D>(
+            &tree, &input, opts, &node_reach, Some(&owned), limiter.as_ref(), Some(&id),
+            exchange.as_ref(),
+        );
+        let need: Vec<u8> = need.into_iter().map(AtomicU8::into_inner).collect();
+        (out, ledger, need)
     });
+    let (out, ledger, need) = out;
+    // tree positions to the domain's order; the giver by its id
+    let ledger = ledger
+        .into_iter()
+        .flatten()
+        .map(|e| (perm[e.j as usize] as u32, id[e.i as usize], e.de))
+        .collect();
     let perm = invert(&perm);
+    let blocks = bins.is_some();
+    let with_exchange = bins.is_some_and(|b| b.last.is_some());
     Ok(ForcePass {
         acc: put_back(&perm, |t| out[t].acc),
         dudt: put_back(&perm, |t| out[t].dudt),
@@ -243,6 +308,10 @@ pub fn force_pass<const D: usize>(
         }),
         pressure: put_back(&perm, |t| pressure[t]),
         sound: put_back(&perm, |t| sound[t]),
+        deepest: if blocks { put_back(&perm, |t| out[t].deepest) } else { Vec::new() },
+        need: if blocks { put_back(&perm, |t| need[t]) } else { Vec::new() },
+        exchange: if with_exchange { put_back(&perm, |t| out[t].exchange) } else { Vec::new() },
+        ledger,
     })
 }
 

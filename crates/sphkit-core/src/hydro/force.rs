@@ -4,7 +4,7 @@
 //! Each pair's contributions to i and to j are computed from the same numbers in opposite
 //! order, so they are exactly opposite and linear momentum is conserved to round-off.
 
-use super::exchange::{pair_energy_rate, Exchange, Ledger};
+use super::exchange::{pair_energy_rate, Entry, Exchange, Ledger};
 use super::pressure_energy::{pair_term, Smoothed};
 use super::viscosity::{conduction_limit, conduction_speed, viscous_pi};
 use super::HydroOptions;
@@ -129,6 +129,9 @@ struct Record<const D: usize> {
     bin: u8,
     /// Whether it is computed now.
     active: bool,
+    /// Whether it is not evaluated now anywhere ([`Exchange::evaluated`]): the exchange books
+    /// its share of a pair in the ledger.
+    sleeps: bool,
 }
 
 impl<const D: usize> ForceInput<'_, D> {
@@ -154,6 +157,9 @@ impl<const D: usize> ForceInput<'_, D> {
                 last: exchange.map_or(0.0, |e| e.last[i]),
                 bin: limiter.map_or(0, |l| l.bins[i]),
                 active: active.map_or(true, |a| a[i]),
+                sleeps: exchange.map_or(false, |e| {
+                    !e.evaluated.or(active).map_or(true, |a| a[i])
+                }),
             })
             .collect()
     }
@@ -278,8 +284,9 @@ pub fn force_loop<K: Kernel, const D: usize>(
                             let de = pair_energy_rate(dudt, f, &a.vel, &dx, r)
                                 * ex.interval(a.last, b.last);
                             o.exchange += de;
-                            if !b.active {
-                                ledger.push((j as u32, -a.mass / b.mass * de));
+                            if b.sleeps {
+                                let de = -a.mass / b.mass * de;
+                                ledger.push(Entry { j: j as u32, i: i as u32, de });
                             }
                         }
                     };

@@ -32,6 +32,7 @@ use crate::error::{Result, SphError};
 use crate::hydro::exchange::Exchange;
 use crate::hydro::force::BinLimiter;
 use crate::kernel::with_kernel;
+use crate::space::Periodic;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 
@@ -412,7 +413,7 @@ impl<const D: usize> Simulation<D> {
         } else {
             Vec::new()
         };
-        let exchange = Exchange { last: &last, now: b.time_of(ti_next) };
+        let exchange = Exchange { last: &last, now: b.time_of(ti_next), evaluated: None };
         let exchange = self.opts.total_energy.then_some(&exchange);
         with_kernel!(self.kernel, K => {
             self.density_with_mask::<K>(vel_pred, u_pred, Some(active), Span::Each(&since))?;
@@ -440,37 +441,17 @@ impl<const D: usize> Simulation<D> {
         Ok(())
     }
 
-    /// Drift every particle by `dt`: positions with their half-step velocities, predicted v
-    /// and u, and rho, h of the particles not recomputed this step from their div v.
+    /// Drift every particle by `dt` ([`drift_predicted`]).
     fn drift_all(&mut self, dt: f64) {
-        let periodic = self.periodic;
-        let d = D as f64;
-        self.pos.par_iter_mut().zip(self.vel.par_iter()).for_each(|(x, v)| {
-            for a in 0..D {
-                x[a] += dt * v[a];
-            }
-            if let Some(p) = &periodic {
-                p.wrap(x);
-            }
-        });
         let b = &mut self.blocks;
-        b.vel_pred.par_iter_mut().zip(self.acc.par_iter()).for_each(|(v, a)| {
-            for k in 0..D {
-                v[k] += dt * a[k];
-            }
-        });
-        b.u_pred.par_iter_mut().zip(self.dudt.par_iter()).for_each(|(u, du)| {
-            *u = (*u + dt * du).max(0.0);
-        });
-        // rho(t + dt) = rho exp(-div v dt), h(t + dt) = h exp(div v dt / d)   (SWIFT, hydro_predict_extra)
-        self.rho
-            .par_iter_mut()
-            .zip(self.div_v.par_iter())
-            .for_each(|(r, dv)| *r *= (-dv * dt).exp());
-        self.h
-            .par_iter_mut()
-            .zip(self.div_v.par_iter())
-            .for_each(|(h, dv)| *h *= (dv * dt / d).exp());
+        let predicted = Predicted {
+            vel_pred: &mut b.vel_pred,
+            u_pred: &mut b.u_pred,
+            rho: &mut self.rho,
+            h: &mut self.h,
+        };
+        let rates = (&self.vel[..], &self.acc[..], &self.dudt[..], &self.div_v[..]);
+        drift_predicted(&mut self.pos, predicted, rates, dt, self.periodic.as_ref());
     }
 
     /// Mass, momentum and energies now, from the predicted velocities and energies. With
@@ -500,6 +481,51 @@ impl<const D: usize> Simulation<D> {
         }
         super::Diagnostics { time: self.time, mass, momentum, kinetic, internal }
     }
+}
+
+/// What a drift predicts besides the positions (see [`drift_predicted`]).
+pub struct Predicted<'a, const D: usize> {
+    /// Velocities predicted to the current time.
+    pub vel_pred: &'a mut [[f64; D]],
+    /// Internal energies predicted.
+    pub u_pred: &'a mut [f64],
+    /// Densities (predicted for the particles not recomputed).
+    pub rho: &'a mut [f64],
+    /// Smoothing lengths (predicted likewise).
+    pub h: &'a mut [f64],
+}
+
+/// Drift particles by `dt`: positions with their half-step velocities (wrapped into a periodic
+/// box), the predicted v and u with their rates, and rho, h from div v for the particles that
+/// are not recomputed this step; `rates = (vel, acc, du/dt, div v)`. The serial scheduler and
+/// a decomposed run's domains share it.
+pub fn drift_predicted<const D: usize>(
+    pos: &mut [[f64; D]],
+    p: Predicted<'_, D>,
+    (vel, acc, dudt, div_v): (&[[f64; D]], &[[f64; D]], &[f64], &[f64]),
+    dt: f64,
+    periodic: Option<&Periodic<D>>,
+) {
+    let d = D as f64;
+    pos.par_iter_mut().zip(vel.par_iter()).for_each(|(x, v)| {
+        for a in 0..D {
+            x[a] += dt * v[a];
+        }
+        if let Some(p) = periodic {
+            p.wrap(x);
+        }
+    });
+    p.vel_pred.par_iter_mut().zip(acc.par_iter()).for_each(|(v, a)| {
+        for k in 0..D {
+            v[k] += dt * a[k];
+        }
+    });
+    p.u_pred.par_iter_mut().zip(dudt.par_iter()).for_each(|(u, du)| {
+        *u = (*u + dt * du).max(0.0);
+    });
+    // rho(t + dt) = rho exp(-div v dt), h(t + dt) = h exp(div v dt / d)   (SWIFT, hydro_predict_extra)
+    p.rho.par_iter_mut().zip(div_v.par_iter()).for_each(|(r, dv)| *r *= (-dv * dt).exp());
+    p.h.par_iter_mut().zip(div_v.par_iter()).for_each(|(h, dv)| *h *= (dv * dt / d).exp());
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@ use super::Simulation;
 use crate::error::{Result, SphError};
 use crate::hydro::density::density_loop;
 use crate::hydro::density::DensityOut;
-use crate::hydro::exchange::{apply_ledger, Exchange};
+use crate::hydro::exchange::{apply_ledger, apply_ledger_ordered, Exchange};
 use crate::hydro::force::{force_loop, BinLimiter, ForceInput};
 use crate::hydro::viscosity::switch_rate;
 use crate::hydro::{derived, Formulation, Switch};
@@ -200,7 +200,11 @@ impl<const D: usize> Simulation<D> {
         if exchange.is_some() {
             // (zero for the particles not computed)
             self.u.par_iter_mut().zip(&forces).for_each(|(u, f)| *u += f.exchange);
-            apply_ledger(&mut self.u, &ledger);
+            match order {
+                // the order of a decomposed run's entries (by the receivers' and givers' ids)
+                Some(keys) => apply_ledger_ordered(&mut self.u, &ledger, keys),
+                None => apply_ledger(&mut self.u, &ledger),
+            }
         }
         set_computed(&mut self.acc, active, |i| forces[i].acc);
         set_computed(&mut self.dudt, active, |i| forces[i].dudt);

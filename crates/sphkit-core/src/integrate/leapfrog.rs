@@ -136,9 +136,9 @@ impl<const D: usize> Simulation<D> {
     /// total-energy kicks, e = u + v^2/2 changes only through the pairwise exchange (in the
     /// force loop, see [`crate::hydro::exchange`]), so the kick moves u by the change of v^2/2.
     pub(super) fn kick_one(&mut self, i: usize, dt: f64) {
-        let r = Rates { acc: &self.acc[i], dudt: self.dudt[i], dedt: 0.0 };
-        kick_particle(&mut self.vel[i], &mut self.u[i], r, dt, self.opts.total_energy);
-        self.alpha[i] = kicked_alpha(&self.opts, self.alpha[i], self.dalpha[i], dt);
+        let (acc, dudt, dalpha) = (&self.acc[i], self.dudt[i], self.dalpha[i]);
+        let (v, u, alpha) = (&mut self.vel[i], &mut self.u[i], &mut self.alpha[i]);
+        kick_block_particle(&self.opts, v, u, alpha, (acc, dudt, dalpha), dt);
     }
 
     /// Largest mismatch between the predicted and the corrected state: `|v - v_pred| / v_sig,max`
@@ -154,6 +154,23 @@ impl<const D: usize> Simulation<D> {
             })
             .reduce(|| 0.0, f64::max)
     }
+}
+
+/// One kick by `dt` of a particle's v, u and alpha with its rates `(a, du/dt, d alpha/dt)`, as
+/// individual time steps kick (the total-energy kick with the exchange booked elsewhere); the
+/// serial [`Simulation::kick_one`] and a decomposed run's domains share it.
+#[inline]
+pub fn kick_block_particle<const D: usize>(
+    opts: &crate::hydro::HydroOptions,
+    v: &mut [f64; D],
+    u: &mut f64,
+    alpha: &mut f64,
+    (acc, dudt, dalpha): (&[f64; D], f64, f64),
+    dt: f64,
+) {
+    let r = Rates { acc, dudt, dedt: 0.0 };
+    kick_particle(v, u, r, dt, opts.total_energy);
+    *alpha = kicked_alpha(opts, *alpha, dalpha, dt);
 }
 
 /// A particle's rates for a kick: acceleration, du/dt and de/dt.

@@ -24,7 +24,7 @@ use rayon::prelude::*;
 pub mod blocks;
 pub mod diagnostics;
 mod evaluate;
-mod leapfrog;
+pub mod leapfrog;
 mod state;
 #[cfg(test)]
 mod testing;

@@ -1,0 +1,91 @@
+//! The parts of individual time steps that a domain of a decomposed run computes for its own
+//! particles (the scheduler itself, on integers, is `sphkit.mpi.blocks`): the drift of the
+//! predictions, kicks of the particles whose step begins or ends, and the limiter's walk at a
+//! segment's start. Each is the serial scheduler's own function ([`crate::integrate::blocks`]),
+//! so a particle gets the same bits on any number of ranks.
+
+use super::{tree_of, Domain};
+use crate::error::Result;
+use crate::hydro::force::BinLimiter;
+use crate::hydro::HydroOptions;
+use crate::integrate::blocks::{drift_predicted, Predicted, SPREAD};
+use crate::integrate::leapfrog::kick_block_particle;
+use crate::kernel::KernelKind;
+use crate::space::Periodic;
+use rayon::prelude::*;
+use std::sync::atomic::AtomicU8;
+
+/// Drift a domain's particles by `dt`: positions, the predicted v and u, and rho, h from div v
+/// (the serial [`drift_predicted`]); `rates = (vel, acc, du/dt, div v)`.
+pub fn drift<const D: usize>(
+    pos: &mut [[f64; D]],
+    predicted: Predicted<'_, D>,
+    rates: (&[[f64; D]], &[[f64; D]], &[f64], &[f64]),
+    dt: f64,
+    boxsize: Option<[f64; D]>,
+) -> Result<()> {
+    let periodic = boxsize.map(Periodic::new).transpose()?;
+    drift_predicted(pos, predicted, rates, dt, periodic.as_ref());
+    Ok(())
+}
+
+/// Kick the particles `which` by their own `dt[i]` (v, u and alpha, as the serial scheduler's
+/// kick of one particle); the others are left alone.
+#[allow(clippy::too_many_arguments)]
+pub fn kick_each<const D: usize>(
+    opts: &HydroOptions,
+    vel: &mut [[f64; D]],
+    u: &mut [f64],
+    alpha: &mut [f64],
+    (acc, dudt, dalpha): (&[[f64; D]], &[f64], &[f64]),
+    dt: &[f64],
+    which: &[bool],
+) {
+    vel.par_iter_mut()
+        .zip(u.par_iter_mut())
+        .zip(alpha.par_iter_mut())
+        .enumerate()
+        .filter(|(i, _)| which[*i])
+        .for_each(|(i, ((v, u), a))| {
+            kick_block_particle(opts, v, u, a, (&acc[i], dudt[i], dalpha[i]), dt[i]);
+        });
+}
+
+/// The limiter's walk at a segment's start (the serial `limit_bins`): each owned particle's
+/// deepest neighbour bin within its own support, and the bins it asks its neighbours for (halo
+/// copies' requests go to their owners, who take the largest). Returns `(deepest, need)` in the
+/// domain's order (deepest zero for the halo copies).
+pub fn limit_pass<const D: usize>(
+    kernel: KernelKind,
+    d: &Domain<'_, D>,
+    h: &[f64],
+    bins: &[u8],
+) -> Result<(Vec<u8>, Vec<u8>)> {
+    let (tree, perm) = tree_of(d)?;
+    let n = perm.len();
+    let h_t: Vec<f64> = perm.iter().map(|&p| h[p]).collect();
+    let bins_t: Vec<u8> = perm.iter().map(|&p| bins[p]).collect();
+    let owned_t: Vec<bool> = perm.iter().map(|&p| d.owned[p]).collect();
+    let need: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
+    let limiter = BinLimiter { bins: &bins_t, need: &need, spread: SPREAD, hot: None, adjacent: None };
+    let support = kernel.support();
+    let deepest_t: Vec<u8> = (0..n)
+        .into_par_iter()
+        .map_init(Vec::new, |stack, i| {
+            let mut deepest = 0u8;
+            if owned_t[i] {
+                tree.for_each_pair(i, support * h_t[i], stack, |p| {
+                    limiter.visit(i, p.j, &mut deepest);
+                });
+            }
+            deepest
+        })
+        .collect();
+    let mut deepest = vec![0u8; n];
+    let mut asked = vec![0u8; n];
+    for (t, &p) in perm.iter().enumerate() {
+        deepest[p] = deepest_t[t];
+        asked[p] = need[t].load(std::sync::atomic::Ordering::Relaxed);
+    }
+    Ok((deepest, asked))
+}
