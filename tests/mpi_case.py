@@ -14,7 +14,8 @@ import numpy as np
 
 import sphkit
 
-#: sphkit.mpi runs global steps only: the serial references run them too
+#: the global-step cases' scheme (the serial references run it too); the "_ind" cases run the
+#: serial default, individual steps with total-energy kicks
 GLOBAL = sphkit.problems.GLOBAL_SCHEME
 
 FIELDS = ("pos", "vel", "acc", "mass", "u", "h", "rho", "alpha", "div_v", "dudt")
@@ -22,20 +23,23 @@ FIELDS = ("pos", "vel", "acc", "mass", "u", "h", "rho", "alpha", "div_v", "dudt"
 
 def initial(case: str):
     """The initial state and scheme of a case (from a problem's serial set-up)."""
+    extra = GLOBAL
+    if case.endswith("_ind"):
+        extra, case = {}, case[: -len("_ind")]
     if case == "sedov":
-        sim = sphkit.problems.sedov(dim=3, n=10, **GLOBAL)
+        sim = sphkit.problems.sedov(dim=3, n=10, **extra)
     elif case == "sedov_pe":
         sim = sphkit.problems.sedov(
-            dim=3, n=10, formulation="pressure_energy", switch="morris_monaghan", **GLOBAL
+            dim=3, n=10, formulation="pressure_energy", switch="morris_monaghan", **extra
         )
     elif case == "sod":
-        sim = sphkit.problems.sod(dim=3, n=24, width=12, eta=2.4, **GLOBAL)
+        sim = sphkit.problems.sod(dim=3, n=24, width=12, eta=2.4, **extra)
     elif case == "open":
         # a hot ball in open space: a 9^3 lattice, the centre's 27 particles 100 times hotter
         axis = np.arange(9) / 9.0
         pos = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), -1).reshape(-1, 3)
         hot = (np.abs(pos - 4 / 9) < 1.5 / 9).all(axis=1)
-        sim = sphkit.Simulation(pos, None, 1.0 / 729, np.where(hot, 100.0, 1.0), **GLOBAL)
+        sim = sphkit.Simulation(pos, None, 1.0 / 729, np.where(hot, 100.0, 1.0), **extra)
     else:
         raise SystemExit(f"unknown case {case!r}")
     f = sim.fields()

@@ -28,6 +28,8 @@ FIELDS = ("pos", "vel", "acc", "mass", "u", "h", "rho", "alpha", "div_v", "dudt"
 #: Steps per case: enough for particles to cross rank boundaries (Sedov: the blast moves the
 #: central particles across the key ranges that meet at the centre; Sod: the tube's waves).
 STEPS = {"sedov": 20, "sedov_pe": 10, "sod": 20, "open": 20}
+#: ... with individual time steps: sub-steps (a few segments' worth on the blast)
+STEPS.update(sedov_ind=40, sod_ind=20, open_ind=30, sedov_pe_ind=20)
 
 
 def run(case: str, ranks: int | str, out: Path, *extra: str) -> dict:
@@ -45,7 +47,9 @@ def run(case: str, ranks: int | str, out: Path, *extra: str) -> dict:
         return {k: z[k] for k in z.files}
 
 
-@pytest.mark.parametrize("case", ["sedov", "sod", "open", "sedov_pe"])
+@pytest.mark.parametrize(
+    "case", ["sedov", "sod", "open", "sedov_pe", "sedov_ind", "sod_ind", "open_ind", "sedov_pe_ind"]
+)
 def test_every_field_is_bitwise_equal_on_1_to_4_ranks(case, tmp_path):
     runs = {k: run(case, k, tmp_path / f"{k}.npz") for k in (1, 2, 3, 4)}
     runs["serial"] = run(case, "serial", tmp_path / "serial.npz")
@@ -54,10 +58,11 @@ def test_every_field_is_bitwise_equal_on_1_to_4_ranks(case, tmp_path):
     moved = {k: tuple(int(v) for v in runs[k]["moved"]) for k in (2, 3, 4)}
     print(f"{case}: (migrated, halo copies) summed over the steps and ranks: {moved}")
     assert all(halo > 0 for _, halo in moved.values())
-    if case in ("sod", "open"):
+    kind = case.removesuffix("_ind")
+    if kind in ("sod", "open"):
         # particles crossed rank boundaries on every rank count
         assert all(migrated > 0 for migrated, _ in moved.values()), moved
-    if case == "sod":
+    if kind == "sod":
         # ... and the periodic box's faces (the tube's second, mirrored discontinuity)
         assert int(base["wrapped"]) > 0
     for k in (2, 3, 4, "serial"):

@@ -60,7 +60,7 @@ def box_box_gap2(a, b, boxsize) -> float:
 
 
 def halo(comm, fields: dict, boxes: list, reach: np.ndarray, own_reach=None, boxsize=None) -> dict:
-    """The halo of this rank: every other rank's particles within ``reach[r]`` of this rank's
+    """The halo of this rank: every other rank's particles within ``reach[r]`` of that rank's
     box ``boxes[r] = (lo, hi)`` (or, with ``own_reach``, within their own reach of it).
     Particles may go to several ranks; none is sent to its own. Only ranks whose boxes come
     within reach of this rank's box are tested particle by particle (the others are far)."""
@@ -69,7 +69,9 @@ def halo(comm, fields: dict, boxes: list, reach: np.ndarray, own_reach=None, box
         return empty
     out = []
     pos = fields["pos"]
-    mine = boxes[comm.rank]
+    # the box of what this rank sends (its boxes[rank] may hold only the particles it
+    # computes now)
+    mine = (pos.min(axis=0), pos.max(axis=0)) if len(pos) else None
     own_max = float(own_reach.max()) if own_reach is not None and len(own_reach) else 0.0
     for r in range(comm.size):
         lo, hi = boxes[r]

@@ -28,6 +28,7 @@ from ..sim.simulation import (
     scheme_options,
 )
 from . import decompose, exchange
+from .blocks import BLOCK_FIELDS, BlockSteps, Segment
 from .reduce import exact_sum
 
 #: The options of ``sphkit.mpi.Simulation`` and of ``mpiexec sphkit run`` that a caller or a
@@ -67,7 +68,7 @@ CORE_FIELDS = {
 }
 
 
-class Simulation:
+class Simulation(BlockSteps):
     """An SPH simulation decomposed over the ranks of ``comm``; the arguments of
     :class:`sphkit.Simulation` (every rank passes the same initial state) plus ``comm``.
 
@@ -142,6 +143,9 @@ class Simulation:
         self._evaluate(self.f["vel"], self.f["u"], 0.0)
         self.dt = self._timestep()
         self._log.append(self._diagnostics())
+        self._segment = None
+        if self._individual:
+            self._init_blocks()
 
     @classmethod
     def from_serial(cls, sim, comm=None) -> Simulation:
@@ -157,12 +161,15 @@ class Simulation:
         take = {k: np.asarray(st[k])[order] for k in CORE_FIELDS}
         every = {CORE_FIELDS[k]: v for k, v in take.items()}
         every["id"] = np.asarray(st["id"])[order].astype(np.uint32)
+        every.update(_blocks_of(st, order, self.dim))
         self.n = len(order)
         self._adopt(st)
         self._key_lo, self._key_length = self._key_box(every["pos"])
         cost = np.maximum(every["neighbours"].astype(np.int64), 1)
         mine = self._destinations(every["pos"], cost) == comm.rank
         self.f = exchange.subset(every, np.flatnonzero(mine))
+        if self._individual:
+            self._init_blocks()
         self._timestep()  # each particle's own step, for bin_histogram (dt comes from the state)
         return self
 
@@ -184,11 +191,14 @@ class Simulation:
         order = np.argsort(st["id"], kind="stable")
         self.f = {CORE_FIELDS[k]: np.asarray(st[k])[order] for k in CORE_FIELDS}
         self.f["id"] = gid.astype(np.uint32)
+        self.f.update(_blocks_of(st, order, self.dim))
         self._adopt(st)
         if self.boxsize is None:  # the particles' extent over every rank
             self._key_lo, self._key_length = self._key_box_global()
         else:
             self._key_lo, self._key_length = self._key_box(self.f["pos"])
+        if self._individual:
+            self._init_blocks()
         self._timestep()
         return self
 
@@ -223,6 +233,15 @@ class Simulation:
         ]
         self._reset_counters()
         self._edges = None
+        self._segment = None
+        seg = np.asarray(st["blocks_segment"], dtype=np.float64)
+        running = bool(st["blocks_running"])
+        if self._individual and (running or seg[1] > seg[0]):  # a segment began
+            self._segment = Segment(seg[0], seg[1], int(st["blocks_ti_now"]), running, seg[2])
+
+    @property
+    def _individual(self) -> bool:
+        return self.scheme["timesteps"] == "individual"
 
     def _reset_counters(self) -> None:
         #: Particles this rank received from others: by migration, and as halo copies (of the
@@ -231,18 +250,20 @@ class Simulation:
         self.timing = dict.fromkeys(TIMERS, 0.0)
 
     def _check_scheme(self) -> None:
-        if self.scheme["timesteps"] != "global":
+        s = self.scheme
+        if s["timesteps"] == "global" and s["total_energy"]:
             raise ValueError(
-                'timesteps: sphkit.mpi runs global time steps only (timesteps="global"; '
-                "the serial default is individual steps)"
+                "total_energy: not supported by sphkit.mpi with global steps yet (use false, or "
+                'timesteps = "individual", the default)'
             )
-        if self.scheme["total_energy"]:
-            raise ValueError(
-                "total_energy: not supported by sphkit.mpi yet (use false; the serial default "
-                "is true)"
-            )
-        if self.scheme["corrector_iterations"]:
+        if s["timesteps"] == "global" and s["corrector_iterations"]:
             raise ValueError("corrector_iterations: not supported by sphkit.mpi yet (use 0)")
+        if s["timesteps"] == "individual" and not s["total_energy"] and s["hot_bin_factor"] > 0:
+            raise ValueError(
+                "hot_bin_factor: the shared hot bin of internal-energy block steps is not "
+                "supported by sphkit.mpi (use total_energy = true, the default, or "
+                "hot_bin_factor = 0)"
+            )
 
     def state(self) -> dict:
         """The whole state in the serial core's layout (``sphkit.Simulation._core.state()``),
@@ -266,15 +287,26 @@ class Simulation:
             log_internal=np.array([r["internal"] for r in log]),
             log_momentum=np.array([r["momentum"] for r in log]).reshape(-1, 3),
             timing=np.zeros(4),
-            blocks_ti_begin=np.zeros(0, np.uint64),
-            blocks_ti_end=np.zeros(0, np.uint64),
-            blocks_bin=np.zeros(0, np.uint8),
-            blocks_vel_pred=np.zeros((0, self.dim)),
-            blocks_u_pred=np.zeros(0),
-            blocks_segment=np.zeros(4),
-            blocks_ti_now=0,
-            blocks_running=False,
         )
+        seg = getattr(self, "_segment", None)
+        if seg is None:  # no segment yet: no block arrays (as the serial state)
+            st.update(
+                blocks_ti_begin=np.zeros(0, np.uint64),
+                blocks_ti_end=np.zeros(0, np.uint64),
+                blocks_bin=np.zeros(0, np.uint8),
+                blocks_vel_pred=np.zeros((0, self.dim)),
+                blocks_u_pred=np.zeros(0),
+                blocks_segment=np.array([0.0, 0.0, 0.0, 0.0, np.inf]),
+                blocks_ti_now=0,
+                blocks_running=False,
+            )
+            return st
+        for core, ours in BLOCK_FIELDS.items():
+            st[core] = every[ours]
+        # t0, t1, u_floor, the serial tree's volume (0: its first sub-step rebuilds), u_hot
+        st["blocks_segment"] = np.array([seg.t0, seg.t1, seg.u_floor, 0.0, np.inf])
+        st["blocks_ti_now"] = seg.ti_now
+        st["blocks_running"] = seg.running
         return st
 
     def _gathered(self) -> dict:
@@ -352,9 +384,8 @@ class Simulation:
         return decompose.owners(bins, self._edges)
 
     # -- the step --------------------------------------------------------------------------
-    def _boxes(self, reach_local: float):
-        """Every rank's box of owned particles and reach."""
-        pos = self.f["pos"]
+    def _boxes(self, reach_local: float, pos: np.ndarray):
+        """Every rank's box of the points ``pos`` (its particles computed now) and reach."""
         if len(pos):
             box = (pos.min(axis=0), pos.max(axis=0))
         else:
@@ -362,15 +393,27 @@ class Simulation:
         gathered = self.comm.allgather((box, reach_local))
         return [b for b, _ in gathered], np.array([r for _, r in gathered])
 
-    def _evaluate(self, vel, u, dt) -> None:
-        """Densities and forces of the owned particles at the current positions, with the
-        (predicted) velocities and energies ``vel`` and ``u``."""
+    def _density_margin(self) -> float:
+        h = self.f["h"]
+        return DENSITY_MARGIN * (float(h.max()) if len(h) else 0.0)
+
+    def _evaluate(self, vel, u, since, computed=None, blocks=None, now=None):
+        """Densities and forces of the owned particles ``computed`` (all: None) at the current
+        positions, with the (predicted) velocities and energies ``vel`` and ``u``, ``since``
+        each one's last evaluation. With ``blocks`` (individual steps: every owned particle's
+        ``bin``, ``evaluated`` flag and, with total-energy kicks, ``last`` step start; ``now``
+        the time), the limiter and the exchange too: returns the owned particles' deepest
+        neighbour bins and requested bins."""
         f, comm = self.f, self.comm
         n_own = len(f["mass"])
+        if computed is None:
+            computed = np.ones(n_own, dtype=bool)
+        where = f["pos"][computed]
+        h_computed = f["h"][computed]
         f_pred = dict(f, vel=vel, u=u)
-        margin = DENSITY_MARGIN * (float(f["h"].max()) if n_own else 0.0)
+        margin = DENSITY_MARGIN * (float(h_computed.max()) if len(h_computed) else 0.0)
         while True:
-            boxes, reach = self._boxes(margin)
+            boxes, reach = self._boxes(margin, where)
             names = ("pos", "mass", "id", "vel", "u")
             with self._clock("exchange"):
                 halo = exchange.halo(
@@ -378,41 +421,58 @@ class Simulation:
                 )
             self.halo_density += len(halo["mass"])
             local = self._local_from(f_pred, halo, names)
+            zero = np.zeros(len(halo["mass"]))
             local["h"] = np.concatenate([f["h"], np.ones(len(halo["mass"]))])
-            local["alpha"] = np.concatenate([f["alpha"], np.zeros(len(halo["mass"]))])
-            local["div_v"] = np.concatenate([f["div_v"], np.zeros(len(halo["mass"]))])
+            local["alpha"] = np.concatenate([f["alpha"], zero])
+            local["div_v"] = np.concatenate([f["div_v"], zero])
+            local["since"] = np.concatenate([np.broadcast_to(since, (n_own,)), zero])
+            local["owned"] = np.concatenate([computed, np.zeros(len(zero), dtype=bool)])
             with self._clock("density"):
-                d = _core.domain_density(self.dim, self.kernel, self._opts, self.boxsize, local, dt)
-            searched = float(d["searched"][:n_own].max()) if n_own else 0.0
+                d = _core.domain_density(self.dim, self.kernel, self._opts, self.boxsize, local)
+            done = d["searched"][:n_own][computed]
+            searched = float(done.max()) if len(done) else 0.0
             short = comm.allreduce(searched > margin, op=MPI.LOR)
             if not short:
                 break
             margin = max(margin, DENSITY_MARGIN * searched)
             margin = comm.allreduce(margin, op=MPI.MAX)
         for k in ("h", "rho", "omega", "div_v", "curl_v", "neighbours", "energy", "correction"):
-            f[k] = d[k][:n_own].copy()
-        f["alpha"] = d["alpha"][:n_own].copy()
-        support = float(f["h"].max()) if n_own else 0.0
-        boxes, reach = self._boxes(support)
+            f[k] = _computed(f[k], d[k][:n_own], computed)
+        f["alpha"] = _computed(f["alpha"], d["alpha"][:n_own], computed)
+        h_computed = f["h"][computed]
+        support = float(h_computed.max()) if len(h_computed) else 0.0
+        boxes, reach = self._boxes(support, where)
         names = ("pos", "mass", "id", "vel", "u", "h", "rho", "omega", "energy", "correction")
         names = names + ("alpha", "div_v", "curl_v")
         f_pred = dict(f, vel=vel, u=u)
+        sent = {k: f_pred[k] for k in names}
+        if blocks is not None:
+            sent.update(blocks, owner=np.full(n_own, comm.rank, dtype=np.int64))
+            names = names + tuple(blocks)
         with self._clock("exchange"):
             halo = exchange.halo(
-                comm,
-                {k: f_pred[k] for k in names},
-                boxes,
-                reach,
-                own_reach=f_pred["h"],
-                boxsize=self.boxsize,
+                comm, sent, boxes, reach, own_reach=f_pred["h"], boxsize=self.boxsize
             )
         self.halo_copies += len(halo["mass"])
-        local = self._local_from(f_pred, halo, names)
+        local = self._local_from(sent, halo, names)
+        local["owned"] = np.concatenate([computed, np.zeros(len(halo["mass"]), dtype=bool)])
         with self._clock("force"):
-            out = _core.domain_forces(self.dim, self.kernel, self._opts, self.boxsize, local)
-        f["acc"] = out["acc"][: n_own * self.dim].reshape(n_own, self.dim).copy()
-        for k in ("dudt", "v_sig", "dalpha", "pressure", "sound"):
+            out = _core.domain_forces(
+                self.dim, self.kernel, self._opts, self.boxsize, local, now=now
+            )
+        acc = out["acc"][: n_own * self.dim].reshape(n_own, self.dim)
+        f["acc"] = _computed(f["acc"], acc, computed)
+        for k in ("dudt", "v_sig", "dalpha"):
+            f[k] = _computed(f[k], out[k][:n_own], computed)
+        # every particle's pressure and sound speed, from its (predicted) rho and u
+        for k in ("pressure", "sound"):
             f[k] = out[k][:n_own].copy()
+        if blocks is None:
+            return None
+        if self.scheme["total_energy"]:
+            self._book_exchange(out, halo, computed, n_own)
+        need = self._requests_home(out["need"], halo, n_own)
+        return out["deepest"][:n_own].astype(np.int64), need
 
     def _local_from(self, fields, halo, names) -> dict:
         out = {}
@@ -470,9 +530,13 @@ class Simulation:
             self.timing[name] += _time.perf_counter() - t0
 
     def step(self, dt_max: float = np.inf) -> None:
-        """One kick-drift-kick step of length ``min(dt, dt_max)`` (the serial step)."""
+        """One kick-drift-kick step of length ``min(dt, dt_max)``, or with individual time
+        steps one sub-step (the serial step)."""
         with self._clock("step"):
-            self._step(dt_max)
+            if self._individual:
+                self._block_step(dt_max)
+            else:
+                self._step(dt_max)
 
     def _step(self, dt_max: float) -> None:
         dt = min(self.dt, float(dt_max))
@@ -487,13 +551,8 @@ class Simulation:
             self.boxsize,
         )
         f["pos"] = pos.reshape(-1, self.dim)
-        cost = np.maximum(f["neighbours"].astype(np.int64), 1)
-        if self.boxsize is None and self.comm.size > 1:
-            self._update_key_box()
-        with self._clock("exchange"):
-            dest = self._destinations(f["pos"], cost)
-            self.migrated += int(np.count_nonzero(dest != self.comm.rank))
-            self.f = f = exchange.migrate(self.comm, f, dest)
+        self._migrate()
+        f = self.f
         vel_pred = f["vel"] + half * f["acc"]
         u_pred = f["u"] + half * f["dudt"]
         self._evaluate(vel_pred, u_pred, dt)
@@ -503,6 +562,17 @@ class Simulation:
         self.updates += self.n
         self.dt = self._timestep()
         self._log.append(self._diagnostics())
+
+    def _migrate(self) -> None:
+        """Particles that left this rank's key range to their new owners (collective)."""
+        f = self.f
+        cost = np.maximum(f["neighbours"].astype(np.int64), 1)
+        if self.boxsize is None and self.comm.size > 1:
+            self._update_key_box()
+        with self._clock("exchange"):
+            dest = self._destinations(f["pos"], cost)
+            self.migrated += int(np.count_nonzero(dest != self.comm.rank))
+            self.f = exchange.migrate(self.comm, f, dest)
 
     def _update_key_box(self) -> None:
         """Open boundaries: keep the keys' box while every particle stays inside it (so keys
@@ -523,7 +593,11 @@ class Simulation:
         return _padded(_allreduce(self.comm, lo, MPI.MIN), _allreduce(self.comm, hi, MPI.MAX))
 
     def advance_to(self, t_end: float, max_steps: int = 10**9) -> int:
-        """Advance to ``t_end`` as the serial ``advance_to`` does (no sliver of a last step)."""
+        """Advance to ``t_end`` as the serial ``advance_to`` does (no sliver of a last step;
+        individual steps: segments that end there)."""
+        if self._individual:
+            with self._clock("step"):
+                return self._advance_to_blocks(float(t_end), max_steps)
         taken = 0
         while self.time < t_end and taken < max_steps:
             remaining = t_end - self.time
@@ -575,9 +649,20 @@ class Simulation:
         """Every particle's fields in the caller's order, gathered to every rank (``pos`` in
         the caller's frame)."""
         out = self._gathered()
+        for k in BLOCK_FIELDS.values():
+            out.pop(k, None)
         out["pos"] = out["pos"] + self.origin
         out["P"], out["cs"] = out.pop("pressure"), out.pop("sound")
         return out
+
+
+def _computed(old: np.ndarray, new: np.ndarray, computed: np.ndarray) -> np.ndarray:
+    """``old`` with the entries ``computed`` taken from ``new``."""
+    if computed.all():
+        return new.copy()
+    out = old.copy()
+    out[computed] = new[computed]
+    return out
 
 
 def cost_histogram(comm, bins, cost) -> np.ndarray:
@@ -585,6 +670,15 @@ def cost_histogram(comm, bins, cost) -> np.ndarray:
     # float64 sums of integers below 2^53 are exact
     local = np.bincount(bins, weights=cost, minlength=2**decompose.HIST_BITS).astype(np.int64)
     return _allreduce(comm, local, MPI.SUM)
+
+
+def _blocks_of(st: dict, order: np.ndarray, dim: int) -> dict:
+    """The block arrays of a core state (in the order ``order``), where it has them."""
+    if len(st["blocks_bin"]) != len(st["mass"]):
+        return {}
+    out = {ours: np.asarray(st[core])[order] for core, ours in BLOCK_FIELDS.items()}
+    out["vel_pred"] = out["vel_pred"].reshape(-1, dim)
+    return out
 
 
 def _padded(lo: np.ndarray, hi: np.ndarray):
