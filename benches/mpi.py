@@ -28,7 +28,7 @@ WORKER = r"""
 import json, sys, time
 import sphkit
 n, steps, mode = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
-# global steps (sphkit.mpi's only scheme so far), serial and decomposed alike
+# global steps (the scheme these figures were first measured with), serial and decomposed alike
 setup = sphkit.problems.sedov(dim=3, n=n, **sphkit.problems.GLOBAL_SCHEME)
 for _ in range(2):
     setup.step()  # past the start, where the blast's first steps are tiny

@@ -70,15 +70,23 @@ def test_every_field_is_bitwise_equal_on_1_to_4_ranks(case, tmp_path):
             a, b = base[name], runs[k][name]
             differ = int(np.count_nonzero(a.view(np.uint64) != b.view(np.uint64)))
             assert differ == 0, f"{case}: {name} differs in {differ} values between 1 and {k} ranks"
-    # the serial code's default sums in tree order: the same answer to round-off
+    # the serial code's default sums in tree order: the same answer to round-off (global
+    # steps: largest difference; individual steps, where a round-off difference can move a
+    # particle to another bin and the runs part by a step's change there: the L1 norm)
     worst = 0.0
     for name in FIELDS:
         a, b = base[name], plain[name]
-        scale = np.max(np.abs(b)) + 1e-300
-        worst = max(worst, float(np.max(np.abs(a - b)) / scale))
+        if case.endswith("_ind"):
+            diff = float(np.abs(a - b).sum() / (np.abs(b).sum() + 1e-300))
+        else:
+            diff = float(np.max(np.abs(a - b)) / (np.max(np.abs(b)) + 1e-300))
+        worst = max(worst, diff)
     print(f"{case}: t = {float(base['time']):.4g}, largest difference from serial {worst:.2e}")
-    assert worst < 1e-8, f"{case}: differs from the serial run by {worst:.2e}"
-    assert float(base["time"]) == pytest.approx(float(plain["time"]), rel=1e-10)
+    # (measured: sod_ind 1e-5, open_ind 8.5e-3, the sedov cases 2e-15)
+    tolerance = 2e-2 if case.endswith("_ind") else 1e-8
+    assert worst < tolerance, f"{case}: differs from the serial run by {worst:.2e}"
+    if not case.endswith("_ind"):  # (a moved bin moves the sub-steps' ends too)
+        assert float(base["time"]) == pytest.approx(float(plain["time"]), rel=1e-10)
 
 
 def test_a_restored_state_continues_bit_for_bit(tmp_path):
@@ -140,12 +148,13 @@ def datasets(path: Path) -> dict:
     return out
 
 
-def test_sphkit_run_on_2_ranks_writes_the_serial_snapshots(tmp_path):
+@pytest.mark.parametrize("scheme", [GLOBAL_KEYS, ""], ids=["global", "default"])
+def test_sphkit_run_on_2_ranks_writes_the_serial_snapshots(tmp_path, scheme):
     runs = {}
     for ranks in (None, 2):
         out = tmp_path / f"out_{ranks}"
         params = tmp_path / f"sedov_{ranks}.toml"
-        params.write_text(PARAMS.format(out=out, scheme=GLOBAL_KEYS))
+        params.write_text(PARAMS.format(out=out, scheme=scheme))
         done = sphkit_run(params, ranks)
         assert done.returncode == 0, done.stderr[-3000:]
         runs[ranks] = out
@@ -209,22 +218,29 @@ def test_distributed_snapshots_are_the_serial_ones_in_rank_order(tmp_path):
         sphkit.load(moved / "sedov_0002.hdf5")
 
 
-#: An interrupted decomposed run: SIGINT after 20 steps (every rank), as a user's Ctrl-C.
+#: An interrupted decomposed run: SIGINT after argv[2] steps (every rank), as a user's Ctrl-C.
 INTERRUPTED = """
 import sys
 from mpi4py import MPI
 from sphkit.sim.runner import Runner
-Runner(sys.argv[1], progress=False, stop_after_steps=20, comm=MPI.COMM_WORLD).run()
+Runner(sys.argv[1], progress=False, stop_after_steps=int(sys.argv[2]), comm=MPI.COMM_WORLD).run()
 """
 
 
-def test_distributed_restarts_continue_bit_for_bit(tmp_path):
+@pytest.mark.parametrize("scheme", [GLOBAL_KEYS, ""], ids=["global", "default"])
+def test_distributed_restarts_continue_bit_for_bit(tmp_path, scheme):
     """`[restart] distributed = true` on 2 ranks: a part per rank, nothing gathered; the run
     interrupted and continued on 2 ranks (a part each) or serially (the parts merged) ends
-    with the uninterrupted run's snapshots, bit for bit; a missing part is an error."""
+    with the uninterrupted run's snapshots, bit for bit; a missing part is an error. With the
+    default individual steps the interruption falls inside a segment (the bins, step ends
+    and predictions travel in the parts)."""
     from sphkit.io.restart import RestartError, read_restart
 
-    text = PARAMS.format(out="{out}", scheme=GLOBAL_KEYS).replace("t_end = 0.002", "t_end = 0.003")
+    text = PARAMS.format(out="{out}", scheme=scheme).replace("t_end = 0.002", "t_end = 0.003")
+    stop = 20
+    if not scheme:  # 13 sub-steps in segments of 0.01: the 6th ends inside the second
+        text = text.replace("t_end = 0.003", "t_end = 0.03").replace("= 0.001", "= 0.01")
+        stop = 6
     text += "\n[restart]\ndistributed = true\n"
     full, cut = tmp_path / "full", tmp_path / "cut"
     for out in (full, cut):
@@ -233,6 +249,7 @@ def test_distributed_restarts_continue_bit_for_bit(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     env = dict(os.environ, RAYON_NUM_THREADS="1")
     script = [sys.executable, "-m", "mpi4py", "-c", INTERRUPTED, str(tmp_path / "cut.toml")]
+    script.append(str(stop))
     done = subprocess.run(
         [MPIEXEC, "-n", "2", *script], capture_output=True, text=True, timeout=300, env=env
     )
@@ -255,15 +272,17 @@ def test_distributed_restarts_continue_bit_for_bit(tmp_path):
         b = datasets(tmp_path / name / "sedov_0003.hdf5")
         differ = [k for k in a if a[k].tobytes() != b[k].tobytes()]
         assert differ == [], (name, differ)
-    part = sorted((serial / "restart").glob("restart_*.h5.1"))[-1]
+    # (in the run continued on 2 ranks: the serial one may have rewritten a whole file over
+    # the parts' main file of the same step)
+    part = sorted((cut / "restart").glob("restart_*.h5.1"))[-1]
     part.unlink()
     with pytest.raises(RestartError, match=f"part {part} is missing"):
         read_restart(part.with_name(part.name.removesuffix(".1")))
 
 
-def test_sphkit_run_on_ranks_fills_in_the_mpi_scheme(tmp_path):
-    """A parameter file that leaves the time stepping out runs on ranks with sphkit.mpi's
-    defaults (global steps), not the serial default that sphkit.mpi refuses."""
+def test_sphkit_run_on_ranks_runs_the_serial_default_scheme(tmp_path):
+    """A parameter file that leaves the time stepping out runs on ranks with the serial
+    defaults (individual steps, total-energy kicks)."""
     import tomllib
 
     out = tmp_path / "out"
@@ -272,8 +291,9 @@ def test_sphkit_run_on_ranks_fills_in_the_mpi_scheme(tmp_path):
     done = sphkit_run(params, 2)
     assert done.returncode == 0, done.stderr[-3000:]
     used = tomllib.loads((out / "used_parameters.toml").read_text())["scheme"]
-    scheme = (used["timesteps"], used["total_energy"], used["energy_factor"])
-    assert scheme == ("global", False, 0.1)
+    defaults = sphkit.sim.simulation.SCHEME_DEFAULTS
+    assert (used["timesteps"], used["total_energy"]) == ("individual", True)
+    assert used["energy_factor"] == defaults["energy_factor"]
 
 
 def test_a_bad_parameter_file_fails_on_every_rank_without_hanging(tmp_path):
@@ -289,17 +309,17 @@ def test_bad_input_is_refused_before_any_work():
 
     pos = np.random.default_rng(0).random((200, 3))
     # the options not given are sphkit.mpi's (global steps), not the serial default
+    # the options not given are the serial default's (individual steps), as serially
     sim = mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0)
-    assert sim.scheme["timesteps"] == "global" and sim.scheme["total_energy"] is False
-    assert sphkit.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0).scheme["timesteps"] == (
-        "individual"
-    )
-    with pytest.raises(ValueError, match="timesteps"):
-        mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, timesteps="individual")
+    assert sim.scheme["timesteps"] == "individual" and sim.scheme["total_energy"] is True
+    assert sim.scheme == sphkit.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0).scheme
+    glob = sphkit.problems.GLOBAL_SCHEME
     with pytest.raises(ValueError, match="corrector_iterations"):
-        mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, corrector_iterations=2)
+        mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, corrector_iterations=2, **glob)
     with pytest.raises(ValueError, match="total_energy"):
-        mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, total_energy=True)
+        mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, **{**glob, "total_energy": True})
+    with pytest.raises(ValueError, match="hot_bin_factor"):
+        mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, total_energy=False)
     with pytest.raises(ValueError, match="unknown scheme option"):
         mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, courantt=0.2)
     with pytest.raises(ValueError, match="pos"):

@@ -9,8 +9,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use sphkit_core::domain::{self, BinFields, Domain, ForceFields};
-use sphkit_core::integrate::blocks::Predicted;
 use sphkit_core::hydro::pressure_energy::Smoothed;
+use sphkit_core::integrate::blocks::Predicted;
 use sphkit_core::space::as_points;
 use sphkit_core::{with_dim, KernelKind};
 

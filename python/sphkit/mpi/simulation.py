@@ -7,6 +7,8 @@ that its particles' supports reach (:mod:`.exchange`). The Rust core's domain pa
 particle's neighbours in the order of their global ids, halo copies carry their owners' exact
 coordinates, and the only sum across ranks that steers the run (the mean u of the energy
 criterion) is exact (:mod:`.reduce`): so a particle's bits do not depend on the ranks.
+Individual time steps decide every bin from integers and per-particle values
+(:mod:`.blocks`), so they keep that property.
 """
 
 from __future__ import annotations
@@ -20,7 +22,6 @@ from mpi4py import MPI
 from .. import _core
 from .._validate import as_boxsize, as_points, per_particle
 from ..sim.simulation import (
-    GLOBAL_SCHEME,
     SCHEME_DEFAULTS,
     _check_inside,
     _core_options,
@@ -30,11 +31,6 @@ from ..sim.simulation import (
 from . import decompose, exchange
 from .blocks import BLOCK_FIELDS, BlockSteps, Segment
 from .reduce import exact_sum
-
-#: The options of ``sphkit.mpi.Simulation`` and of ``mpiexec sphkit run`` that a caller or a
-#: parameter file leaves out: global time steps with internal-energy kicks
-#: (:data:`sphkit.sim.simulation.GLOBAL_SCHEME`), the only scheme on ranks so far.
-MPI_SCHEME = GLOBAL_SCHEME
 
 #: Halo reach of the density loop, in units of the largest support of a rank's particles
 #: (the loop searches 1.06 supports; a particle whose h grows further makes the halo grow).
@@ -72,9 +68,11 @@ class Simulation(BlockSteps):
     """An SPH simulation decomposed over the ranks of ``comm``; the arguments of
     :class:`sphkit.Simulation` (every rank passes the same initial state) plus ``comm``.
 
-    Global time steps with internal-energy kicks only (the options not given come from
-    :data:`MPI_SCHEME`, not from the serial default of individual steps), no corrector
-    iterations yet. ``fields()`` and ``diagnostics()`` gather to every rank.
+    The scheme options and their defaults are the serial ones: individual time steps with
+    total-energy kicks (:mod:`.blocks`) or global steps with internal-energy kicks. Not yet on
+    ranks: global steps with total-energy kicks, corrector iterations, and the shared hot bin
+    of internal-energy block steps (each refused with a message). ``fields()`` and
+    ``diagnostics()`` gather to every rank.
     """
 
     def __init__(
@@ -94,9 +92,7 @@ class Simulation(BlockSteps):
         self.comm = MPI.COMM_WORLD if comm is None else comm
         pos = as_points(pos, "pos")
         n, dim = pos.shape
-        # the options not given from MPI_SCHEME (the serial default, individual steps, is not
-        # supported on ranks yet)
-        _, self.scheme = scheme_options(kernel, {**MPI_SCHEME, **scheme})
+        _, self.scheme = scheme_options(kernel, scheme)
         self._check_scheme()
         self._opts = _core_options(self.scheme)
         _core.check_scheme(self._opts)

@@ -162,11 +162,6 @@ class Runner:
         self.params_path = Path(params_path)
         self.stop_after_steps = stop_after_steps
         self.params = P.read_params(self.params_path, list(overrides))
-        if comm is not None and not restart:
-            from ..mpi.simulation import MPI_SCHEME
-
-            # on ranks, the options the file leaves out are sphkit.mpi's (global steps)
-            self.params["scheme"] = {**MPI_SCHEME, **self.params["scheme"]}
         scheme = {k: v for k, v in self.params["scheme"].items() if k != "kernel"}
         from .. import _core
         from ..kernels import Kernel

@@ -67,7 +67,8 @@ pub fn limit_pass<const D: usize>(
     let bins_t: Vec<u8> = perm.iter().map(|&p| bins[p]).collect();
     let owned_t: Vec<bool> = perm.iter().map(|&p| d.owned[p]).collect();
     let need: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
-    let limiter = BinLimiter { bins: &bins_t, need: &need, spread: SPREAD, hot: None, adjacent: None };
+    let limiter =
+        BinLimiter { bins: &bins_t, need: &need, spread: SPREAD, hot: None, adjacent: None };
     let support = kernel.support();
     let deepest_t: Vec<u8> = (0..n)
         .into_par_iter()

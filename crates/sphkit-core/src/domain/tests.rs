@@ -37,7 +37,8 @@ fn domains_give_the_whole_sets_bits() {
         let all = vec![true; n];
         let whole =
             Domain { pos: &pos, mass: &mass, id: &id, owned: &all, boxsize: Some([1.0; 3]) };
-        let dw = density_pass(kernel, &opts, &whole, &vel, &u, &h0, &alpha, &div0, &vec![0.01; n]).unwrap();
+        let dw = density_pass(kernel, &opts, &whole, &vel, &u, &h0, &alpha, &div0, &vec![0.01; n])
+            .unwrap();
         let fields = ForceFields {
             vel: &vel,
             u: &u,
@@ -124,7 +125,8 @@ fn a_missing_neighbour_changes_the_bits() {
     let all = vec![true; n];
     let whole = Domain { pos: &pos, mass: &mass, id: &id, owned: &all, boxsize: Some([1.0; 3]) };
     let kernel = KernelKind::CubicSpline;
-    let dw = density_pass(kernel, &opts, &whole, &vel, &u, &h0, &alpha, &div0, &vec![0.0; n]).unwrap();
+    let dw =
+        density_pass(kernel, &opts, &whole, &vel, &u, &h0, &alpha, &div0, &vec![0.0; n]).unwrap();
     let keep: Vec<usize> = (1..n).collect();
     let p: Vec<[f64; 3]> = keep.iter().map(|&i| pos[i]).collect();
     let v: Vec<[f64; 3]> = keep.iter().map(|&i| vel[i]).collect();
@@ -133,9 +135,18 @@ fn a_missing_neighbour_changes_the_bits() {
     let m = sub(&mass);
     let owned = vec![true; keep.len()];
     let dom = Domain { pos: &p, mass: &m, id: &ids, owned: &owned, boxsize: Some([1.0; 3]) };
-    let dd =
-        density_pass(kernel, &opts, &dom, &v, &sub(&u), &sub(&h0), &sub(&alpha), &sub(&div0), &sub(&div0))
-            .unwrap();
+    let dd = density_pass(
+        kernel,
+        &opts,
+        &dom,
+        &v,
+        &sub(&u),
+        &sub(&h0),
+        &sub(&alpha),
+        &sub(&div0),
+        &sub(&div0),
+    )
+    .unwrap();
     let moved = keep.iter().enumerate().filter(|&(k, &i)| dd.rho[k] != dw.rho[i]).count();
     assert!(moved > 0);
 }
@@ -206,7 +217,8 @@ fn domains_give_the_whole_sets_bins_and_exchange() {
     let (mut need, mut walk_need) = (vec![0u8; n], vec![0u8; n]);
     let mut ledger = Vec::new();
     for (lo, hi) in [(0.0, 0.3), (0.3, 0.55), (0.55, 1.0)] {
-        let mut idx: Vec<usize> = (0..n).filter(|&i| slab_distance(pos[i][0], lo, hi) < 0.36).collect();
+        let mut idx: Vec<usize> =
+            (0..n).filter(|&i| slab_distance(pos[i][0], lo, hi) < 0.36).collect();
         idx.reverse();
         let mine: Vec<bool> = idx.iter().map(|&i| pos[i][0] >= lo && pos[i][0] < hi).collect();
         let computed: Vec<bool> = idx.iter().zip(&mine).map(|(&i, &m)| m && evaluated[i]).collect();
@@ -230,7 +242,10 @@ fn domains_give_the_whole_sets_bins_and_exchange() {
     }
     let ledger = sorted(ledger);
     assert_eq!(ledger.len(), ledger_w.len());
-    assert!(ledger.iter().zip(&ledger_w).all(|(a, b)| a.0 == b.0 && a.1 == b.1 && a.2.to_bits() == b.2.to_bits()));
+    assert!(ledger
+        .iter()
+        .zip(&ledger_w)
+        .all(|(a, b)| a.0 == b.0 && a.1 == b.1 && a.2.to_bits() == b.2.to_bits()));
     let differ = |a: &[u8], b: &[u8]| a.iter().zip(b).filter(|(x, y)| x != y).count();
     assert_eq!(differ(&need, &fw.need), 0, "force pass requests");
     assert_eq!(differ(&walk_need, &walk_need_w), 0, "walk requests");
