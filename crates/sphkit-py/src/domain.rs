@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use sphkit_core::domain::{self, BinFields, Domain, ForceFields};
 use sphkit_core::hydro::pressure_energy::Smoothed;
-use sphkit_core::integrate::blocks::Predicted;
+use sphkit_core::integrate::blocks::{DriftRates, Predicted};
 use sphkit_core::space::as_points;
 use sphkit_core::{with_dim, KernelKind};
 
@@ -237,6 +237,8 @@ fn domain_timesteps<'py>(
     Ok(dt.into_pyarray(py))
 }
 
+type Bins<'py> = Bound<'py, numpy::PyArray1<u8>>;
+
 /// The limiter's walk at a segment's start: `(deepest, need)` (see `domain::blocks::limit_pass`).
 #[pyfunction]
 #[pyo3(signature = (dim, kernel, boxsize, fields))]
@@ -246,7 +248,7 @@ fn domain_limit<'py>(
     kernel: &str,
     boxsize: Option<Vec<f64>>,
     fields: &Bound<'py, PyDict>,
-) -> PyResult<(Bound<'py, numpy::PyArray1<u8>>, Bound<'py, numpy::PyArray1<u8>>)> {
+) -> PyResult<(Bins<'py>, Bins<'py>)> {
     let kernel = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
     arrays!(fields; pos: f64, mass: f64, id: u32, owned: bool, h: f64, bin: u8);
     let (deepest, need) = run(py, || {
@@ -303,7 +305,8 @@ fn domain_drift_blocks<'py>(
                 rho: &mut rho,
                 h: &mut h,
             };
-            let rates = (as_points::<D>(vel)?, as_points::<D>(acc)?, dudt, div_v);
+            let rates =
+                DriftRates { vel: as_points::<D>(vel)?, acc: as_points::<D>(acc)?, dudt, div_v };
             let pos = sphkit_core::space::as_points_mut::<D>(&mut p)?;
             domain::blocks::drift::<D>(pos, predicted, rates, dt, boxsize_array(&boxsize)?)
         })

@@ -8,7 +8,7 @@ use super::{tree_of, Domain};
 use crate::error::Result;
 use crate::hydro::force::BinLimiter;
 use crate::hydro::HydroOptions;
-use crate::integrate::blocks::{drift_predicted, Predicted, SPREAD};
+use crate::integrate::blocks::{drift_predicted, DriftRates, Predicted, SPREAD};
 use crate::integrate::leapfrog::kick_block_particle;
 use crate::kernel::KernelKind;
 use crate::space::Periodic;
@@ -16,11 +16,11 @@ use rayon::prelude::*;
 use std::sync::atomic::AtomicU8;
 
 /// Drift a domain's particles by `dt`: positions, the predicted v and u, and rho, h from div v
-/// (the serial [`drift_predicted`]); `rates = (vel, acc, du/dt, div v)`.
+/// (the serial [`drift_predicted`]).
 pub fn drift<const D: usize>(
     pos: &mut [[f64; D]],
     predicted: Predicted<'_, D>,
-    rates: (&[[f64; D]], &[[f64; D]], &[f64], &[f64]),
+    rates: DriftRates<'_, D>,
     dt: f64,
     boxsize: Option<[f64; D]>,
 ) -> Result<()> {

@@ -157,7 +157,7 @@ impl<const D: usize> ForceInput<'_, D> {
                 last: exchange.map_or(0.0, |e| e.last[i]),
                 bin: limiter.map_or(0, |l| l.bins[i]),
                 active: active.map_or(true, |a| a[i]),
-                sleeps: exchange.map_or(false, |e| !e.evaluated.or(active).map_or(true, |a| a[i])),
+                sleeps: exchange.is_some_and(|e| !e.evaluated.or(active).map_or(true, |a| a[i])),
             })
             .collect()
     }

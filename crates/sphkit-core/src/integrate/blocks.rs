@@ -450,7 +450,8 @@ impl<const D: usize> Simulation<D> {
             rho: &mut self.rho,
             h: &mut self.h,
         };
-        let rates = (&self.vel[..], &self.acc[..], &self.dudt[..], &self.div_v[..]);
+        let rates =
+            DriftRates { vel: &self.vel, acc: &self.acc, dudt: &self.dudt, div_v: &self.div_v };
         drift_predicted(&mut self.pos, predicted, rates, dt, self.periodic.as_ref());
     }
 
@@ -495,14 +496,26 @@ pub struct Predicted<'a, const D: usize> {
     pub h: &'a mut [f64],
 }
 
+/// The rates a drift integrates (see [`drift_predicted`]).
+#[derive(Clone, Copy)]
+pub struct DriftRates<'a, const D: usize> {
+    /// Half-step velocities (of the positions).
+    pub vel: &'a [[f64; D]],
+    /// Accelerations (of the predicted velocities).
+    pub acc: &'a [[f64; D]],
+    /// du/dt (of the predicted energies).
+    pub dudt: &'a [f64],
+    /// Velocity divergences (of the predicted rho and h).
+    pub div_v: &'a [f64],
+}
+
 /// Drift particles by `dt`: positions with their half-step velocities (wrapped into a periodic
 /// box), the predicted v and u with their rates, and rho, h from div v for the particles that
-/// are not recomputed this step; `rates = (vel, acc, du/dt, div v)`. The serial scheduler and
-/// a decomposed run's domains share it.
+/// are not recomputed this step. The serial scheduler and a decomposed run's domains share it.
 pub fn drift_predicted<const D: usize>(
     pos: &mut [[f64; D]],
     p: Predicted<'_, D>,
-    (vel, acc, dudt, div_v): (&[[f64; D]], &[[f64; D]], &[f64], &[f64]),
+    DriftRates { vel, acc, dudt, div_v }: DriftRates<'_, D>,
     dt: f64,
     periodic: Option<&Periodic<D>>,
 ) {
