@@ -27,6 +27,10 @@ SPREAD = 2
 #: The deepest bin ``time_bin`` returns (the serial ``MAX_BIN``).
 MAX_BIN = 56
 
+#: Sub-steps with at least 1 in this many particles active (and each segment's first) move
+#: the particles to their owners.
+MIGRATE_SHARE = 8
+
 #: The core state's block arrays and the fields of a rank's particles that hold them.
 BLOCK_FIELDS = {
     "blocks_ti_begin": "ti_begin",
@@ -67,9 +71,9 @@ class Segment:
         t = self.t0 + (self.t1 - self.t0) * (ti.astype(np.float64) / float(TICKS))
         return np.where(ti == np.uint64(TICKS), self.t1, t)
 
-    def step_length(self, f: dict) -> np.ndarray:
-        """Each particle's current step."""
-        return self.time_of(f["ti_end"]) - self.time_of(f["ti_begin"])
+    def step_length(self, f: dict, which=slice(None)) -> np.ndarray:
+        """The current step of the particles ``which`` (all: every particle)."""
+        return self.time_of(f["ti_end"][which]) - self.time_of(f["ti_begin"][which])
 
 
 class BlockSteps:
@@ -162,14 +166,15 @@ class BlockSteps:
         dt_max = self.scheme["dt_max"]
         return int(time_bins(np.array([dt_max]), length)[0]) if np.isfinite(dt_max) else 0
 
-    def _own_timesteps(self, u_floor: float) -> np.ndarray:
+    def _own_timesteps(self, u_floor: float, which=slice(None)) -> np.ndarray:
+        """The own time steps of the particles ``which`` (all: every particle)."""
         f = self.f
         fields = {
-            "h": f["h"],
-            "v_sig": f["v_sig"],
-            "acc": np.ascontiguousarray(f["acc"]).ravel(),
-            "u": f["u"],
-            "dudt": f["dudt"],
+            "h": f["h"][which],
+            "v_sig": f["v_sig"][which],
+            "acc": np.ascontiguousarray(f["acc"][which]).ravel(),
+            "u": f["u"][which],
+            "dudt": f["dudt"][which],
         }
         return _core.domain_timesteps(self.dim, self._opts, fields, u_floor)
 
@@ -212,7 +217,10 @@ class BlockSteps:
     def _local_index(self, ids) -> np.ndarray:
         """Positions in this rank's fields of the particles with global ids ``ids``."""
         own = self.f["id"]
-        order = np.argsort(own, kind="stable")
+        cached = getattr(self, "_id_order", None)
+        if cached is None or cached[0] is not own:  # (the fields' id array changes on migration)
+            cached = self._id_order = (own, np.argsort(own, kind="stable"))
+        order = cached[1]
         at = np.searchsorted(own[order], ids)
         idx = order[np.minimum(at, len(own) - 1)]
         if len(ids) and not np.array_equal(own[idx], ids):
@@ -258,10 +266,10 @@ class BlockSteps:
         cand, end = cand[cut], end[cut]
         if not len(cand):
             return
-        old = seg.step_length(f)[cand]
+        old = seg.step_length(f, cand)
         f["ti_end"][cand] = end
         f["bin"][cand] = k[cand].astype(np.uint8)
-        new = seg.step_length(f)[cand]
+        new = seg.step_length(f, cand)
         dt = np.zeros(len(f["mass"]))
         # v^{n+1/2} = v^n + a^n dt_new / 2: take back what the longer step kicked more
         dt[cand] = -(0.5 * (old - new))
@@ -275,10 +283,11 @@ class BlockSteps:
         f["bin"][active] = bins[active].astype(np.uint8)
         f["ti_begin"][active] = np.uint64(seg.ti_now)
         f["ti_end"][active] = np.uint64(seg.ti_now) + ticks_of(bins[active])
-        half = 0.5 * seg.step_length(f)
+        dt = np.zeros(len(f["mass"]))
+        dt[active] = 0.5 * seg.step_length(f, active)
         f["vel_pred"][active] = f["vel"][active]
         f["u_pred"][active] = f["u"][active]
-        self._kick_each(np.where(active, half, 0.0), active)
+        self._kick_each(dt, active)
         self.dt = float(seg.time_of(self._global_min_ticks()) - seg.time_of(seg.ti_now))
 
     def _kick_each(self, dt, which) -> None:
@@ -330,19 +339,25 @@ class BlockSteps:
         ti_next = self._global_min_ticks()
         t_next = float(seg.time_of(ti_next))
         self._drift_blocks(t_next - self.time)
-        self._migrate()
+        active = self.f["ti_end"] == np.uint64(ti_next)
+        # particles move to their owners where a segment starts or many are active (a particle
+        # elsewhere costs halo copies, not bits); the sparse steps between skip the keys
+        n_active = int(self.comm.allreduce(int(np.count_nonzero(active)), op=MPI.SUM))
+        if seg.ti_now == 0 or MIGRATE_SHARE * n_active >= self.n:
+            self._migrate()
+            active = self.f["ti_end"] == np.uint64(ti_next)
         f = self.f
-        active = f["ti_end"] == np.uint64(ti_next)
         deepest, need = self._evaluate_active(active, ti_next)
         f = self.f
-        half = 0.5 * seg.step_length(f)
-        self._kick_each(np.where(active, half, 0.0), active)
+        dt = np.zeros(len(f["mass"]))
+        dt[active] = 0.5 * seg.step_length(f, active)
+        self._kick_each(dt, active)
         f["vel_pred"][active] = f["vel"][active]
         f["u_pred"][active] = f["u"][active]
         seg.ti_now = ti_next
         self.time = t_next
         self.steps += 1
-        self.updates += int(self.comm.allreduce(int(np.count_nonzero(active)), op=MPI.SUM))
+        self.updates += n_active
         self._log.append(self._predicted_diagnostics())
         if ti_next == TICKS:
             seg.running = False
@@ -351,10 +366,10 @@ class BlockSteps:
             return
         length = seg.t1 - seg.t0
         top = self._top_bin(length)
-        want = np.maximum(time_bins(self._own_timesteps(seg.u_floor), length), top)
-        old = f["bin"].astype(np.int64)
+        want = np.maximum(time_bins(self._own_timesteps(seg.u_floor, active), length), top)
+        bins = f["bin"].astype(np.int64)
         # longer only one level at a time (and only where synchronised, see _apply_limits)
-        bins = np.where(active, np.maximum(want, np.maximum(old - 1, 0)), old)
+        bins[active] = np.maximum(want, np.maximum(bins[active] - 1, 0))
         bins = self._apply_limits(active, bins, deepest, need)
         self._wake_up(active, need)
         self._begin_steps(active, bins)
