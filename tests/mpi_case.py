@@ -15,7 +15,9 @@ import numpy as np
 import sphkit
 
 #: the global-step cases' scheme (the serial references run it too); the "_ind" cases run the
-#: serial default, individual steps with total-energy kicks
+#: serial default, individual steps with total-energy kicks, the "_te" cases global steps with
+#: total-energy kicks and corrector iterations, the "_hot" cases individual steps with
+#: internal-energy kicks and the shared hot bin
 GLOBAL = sphkit.problems.GLOBAL_SCHEME
 
 FIELDS = ("pos", "vel", "acc", "mass", "u", "h", "rho", "alpha", "div_v", "dudt")
@@ -26,6 +28,11 @@ def initial(case: str):
     extra = GLOBAL
     if case.endswith("_ind"):
         extra, case = {}, case[: -len("_ind")]
+    elif case.endswith("_te"):  # global steps, total-energy kicks and the corrector
+        extra = {**GLOBAL, "total_energy": True, "corrector_iterations": 2}
+        case = case[: -len("_te")]
+    elif case.endswith("_hot"):  # block steps with internal-energy kicks: the shared hot bin
+        extra, case = {"total_energy": False}, case[: -len("_hot")]
     if case == "sedov":
         sim = sphkit.problems.sedov(dim=3, n=10, **extra)
     elif case == "sedov_pe":

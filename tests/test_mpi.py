@@ -30,6 +30,10 @@ FIELDS = ("pos", "vel", "acc", "mass", "u", "h", "rho", "alpha", "div_v", "dudt"
 STEPS = {"sedov": 20, "sedov_pe": 10, "sod": 20, "open": 20}
 #: ... with individual time steps: sub-steps (a few segments' worth on the blast)
 STEPS.update(sedov_ind=40, sod_ind=20, open_ind=30, sedov_pe_ind=20)
+#: ... with global steps, total-energy kicks and the corrector
+STEPS.update(sedov_te=12, open_te=12)
+#: ... with individual steps, internal-energy kicks and the hot bin
+STEPS.update(sedov_hot=30, open_hot=20)
 
 
 def run(case: str, ranks: int | str, out: Path, *extra: str) -> dict:
@@ -48,7 +52,9 @@ def run(case: str, ranks: int | str, out: Path, *extra: str) -> dict:
 
 
 @pytest.mark.parametrize(
-    "case", ["sedov", "sod", "open", "sedov_pe", "sedov_ind", "sod_ind", "open_ind", "sedov_pe_ind"]
+    "case",
+    ["sedov", "sod", "open", "sedov_pe", "sedov_ind", "sod_ind", "open_ind", "sedov_pe_ind"]
+    + ["sedov_te", "open_te", "sedov_hot", "open_hot"],
 )
 def test_every_field_is_bitwise_equal_on_1_to_4_ranks(case, tmp_path):
     runs = {k: run(case, k, tmp_path / f"{k}.npz") for k in (1, 2, 3, 4)}
@@ -58,7 +64,7 @@ def test_every_field_is_bitwise_equal_on_1_to_4_ranks(case, tmp_path):
     moved = {k: tuple(int(v) for v in runs[k]["moved"]) for k in (2, 3, 4)}
     print(f"{case}: (migrated, halo copies) summed over the steps and ranks: {moved}")
     assert all(halo > 0 for _, halo in moved.values())
-    kind = case.removesuffix("_ind")
+    kind = case.removesuffix("_ind").removesuffix("_te").removesuffix("_hot")
     if kind in ("sod", "open"):
         # particles crossed rank boundaries on every rank count
         assert all(migrated > 0 for migrated, _ in moved.values()), moved
@@ -76,16 +82,16 @@ def test_every_field_is_bitwise_equal_on_1_to_4_ranks(case, tmp_path):
     worst = 0.0
     for name in FIELDS:
         a, b = base[name], plain[name]
-        if case.endswith("_ind"):
+        if case.endswith(("_ind", "_hot")):
             diff = float(np.abs(a - b).sum() / (np.abs(b).sum() + 1e-300))
         else:
             diff = float(np.max(np.abs(a - b)) / (np.max(np.abs(b)) + 1e-300))
         worst = max(worst, diff)
     print(f"{case}: t = {float(base['time']):.4g}, largest difference from serial {worst:.2e}")
     # (measured: sod_ind 1e-5, open_ind 8.5e-3, the sedov cases 2e-15)
-    tolerance = 2e-2 if case.endswith("_ind") else 1e-8
+    tolerance = 2e-2 if case.endswith(("_ind", "_hot")) else 1e-8
     assert worst < tolerance, f"{case}: differs from the serial run by {worst:.2e}"
-    if not case.endswith("_ind"):  # (a moved bin moves the sub-steps' ends too)
+    if not case.endswith(("_ind", "_hot")):  # (a moved bin moves the sub-steps' ends too)
         assert float(base["time"]) == pytest.approx(float(plain["time"]), rel=1e-10)
 
 
@@ -313,13 +319,6 @@ def test_bad_input_is_refused_before_any_work():
     sim = mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0)
     assert sim.scheme["timesteps"] == "individual" and sim.scheme["total_energy"] is True
     assert sim.scheme == sphkit.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0).scheme
-    glob = sphkit.problems.GLOBAL_SCHEME
-    with pytest.raises(ValueError, match="corrector_iterations"):
-        mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, corrector_iterations=2, **glob)
-    with pytest.raises(ValueError, match="total_energy"):
-        mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, **{**glob, "total_energy": True})
-    with pytest.raises(ValueError, match="hot_bin_factor"):
-        mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, total_energy=False)
     with pytest.raises(ValueError, match="unknown scheme option"):
         mpi.Simulation(pos, mass=1 / 200, u=1.0, boxsize=1.0, courantt=0.2)
     with pytest.raises(ValueError, match="pos"):

@@ -11,6 +11,7 @@ use pyo3::types::PyDict;
 use sphkit_core::domain::{self, BinFields, Domain, ForceFields};
 use sphkit_core::hydro::pressure_energy::Smoothed;
 use sphkit_core::integrate::blocks::{DriftRates, Predicted};
+use sphkit_core::integrate::leapfrog::KickRates;
 use sphkit_core::space::as_points;
 use sphkit_core::{with_dim, KernelKind};
 
@@ -93,7 +94,7 @@ fn domain_density<'py>(
     Ok(r)
 }
 
-/// The force pass: `acc` (flat), `dudt`, `v_sig`, `dalpha`, `pressure`, `sound` of the owned
+/// The force pass: `acc` (flat), `dudt`, `dedt`, `v_sig`, `dalpha`, `pressure`, `sound` of the owned
 /// particles. With individual time steps (`bin`, `evaluated` and, with total-energy kicks,
 /// `last` among the fields; `now` the time), also `deepest`, `need` (every particle's
 /// requested bin, halo copies' for their owners), `exchange` and the ledger of energies given
@@ -119,21 +120,28 @@ fn domain_forces<'py>(
         .map(|(&e, &c)| Smoothed { energy: e, correction: c })
         .collect();
     let blocks = fields.contains("bin")?;
+    let optional = |name: &str| -> PyResult<Option<PyReadonlyArray1<'py, f64>>> {
+        if fields.contains(name)? {
+            Ok(Some(array::<f64>(fields, name)?))
+        } else {
+            Ok(None)
+        }
+    };
     let (bin, evaluated, last) = if blocks {
         let bin = array::<u8>(fields, "bin")?;
         let evaluated = array::<bool>(fields, "evaluated")?;
-        let last =
-            if fields.contains("last")? { Some(array::<f64>(fields, "last")?) } else { None };
-        (Some(bin), Some(evaluated), last)
+        (Some(bin), Some(evaluated), optional("last")?)
     } else {
         (None, None, None)
     };
+    let hot = if fields.contains("hot")? { Some(array::<bool>(fields, "hot")?) } else { None };
     let bins = match (&bin, &evaluated) {
         (Some(b), Some(e)) => Some(BinFields {
             bins: slice(b, "bin")?,
             evaluated: slice(e, "evaluated")?,
             last: last.as_ref().map(|l| slice(l, "last")).transpose()?,
             now: now.ok_or_else(|| PyValueError::new_err("domain: bins need now"))?,
+            hot: hot.as_ref().map(|h| slice(h, "hot")).transpose()?,
         }),
         _ => None,
     };
@@ -144,14 +152,16 @@ fn domain_forces<'py>(
                 vel: as_points::<D>(vel)?, u, h, rho, omega, smoothed: &smoothed, alpha, div_v, curl_v,
             };
             let out = domain::force_pass::<D>(kernel, &o, &d, &f, bins.as_ref())?;
-            let scalars = [out.dudt, out.v_sig, out.dalpha, out.pressure, out.sound];
-            Ok((flat(out.acc), scalars, (out.deepest, out.need, out.exchange, out.ledger)))
+            let scalars = [out.dudt, out.dedt, out.v_sig, out.dalpha, out.pressure, out.sound];
+            let blocks = (out.deepest, out.need, out.exchange, out.ledger, out.adjacent);
+            Ok((flat(out.acc), scalars, blocks))
         })
     })?;
-    let (acc, scalars, (deepest, need, exchange, ledger)) = out;
+    let (acc, scalars, (deepest, need, exchange, ledger, adjacent)) = out;
     let r = PyDict::new(py);
     r.set_item("acc", acc.into_pyarray(py))?;
-    for (name, v) in ["dudt", "v_sig", "dalpha", "pressure", "sound"].into_iter().zip(scalars) {
+    let names = ["dudt", "dedt", "v_sig", "dalpha", "pressure", "sound"];
+    for (name, v) in names.into_iter().zip(scalars) {
         r.set_item(name, v.into_pyarray(py))?;
     }
     if blocks {
@@ -164,6 +174,7 @@ fn domain_forces<'py>(
         r.set_item("ledger_j", j.into_pyarray(py))?;
         r.set_item("ledger_i", i.into_pyarray(py))?;
         r.set_item("ledger_de", de.into_pyarray(py))?;
+        r.set_item("adjacent", adjacent.into_pyarray(py))?;
     }
     Ok(r)
 }
@@ -185,12 +196,13 @@ fn domain_kick<'py>(
     dt: f64,
 ) -> PyResult<Kicked<'py>> {
     let o = options(opts)?;
-    arrays!(fields; vel: f64, u: f64, alpha: f64, acc: f64, dudt: f64, dalpha: f64);
+    arrays!(fields; vel: f64, u: f64, alpha: f64, acc: f64, dudt: f64, dedt: f64, dalpha: f64);
     let (mut vel, mut u, mut alpha) = (vel.to_vec(), u.to_vec(), alpha.to_vec());
     run(py, || {
         with_dim!(dim, D => {
             let v = sphkit_core::space::as_points_mut::<D>(&mut vel)?;
-            domain::kick::<D>(&o, v, &mut u, &mut alpha, as_points::<D>(acc)?, dudt, dalpha, dt);
+            let rates = KickRates { acc: as_points::<D>(acc)?, dudt, dedt, dalpha };
+            domain::kick::<D>(&o, v, &mut u, &mut alpha, rates, dt);
             Ok(())
         })
     })?;
@@ -239,7 +251,8 @@ fn domain_timesteps<'py>(
 
 type Bins<'py> = Bound<'py, numpy::PyArray1<u8>>;
 
-/// The limiter's walk at a segment's start: `(deepest, need)` (see `domain::blocks::limit_pass`).
+/// The limiter's walk at a segment's start: `(deepest, need, adjacent)` (see
+/// `domain::blocks::limit_pass`; `adjacent` empty without `hot` among the fields).
 #[pyfunction]
 #[pyo3(signature = (dim, kernel, boxsize, fields))]
 fn domain_limit<'py>(
@@ -248,16 +261,18 @@ fn domain_limit<'py>(
     kernel: &str,
     boxsize: Option<Vec<f64>>,
     fields: &Bound<'py, PyDict>,
-) -> PyResult<(Bins<'py>, Bins<'py>)> {
+) -> PyResult<(Bins<'py>, Bins<'py>, Bound<'py, numpy::PyArray1<bool>>)> {
     let kernel = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
     arrays!(fields; pos: f64, mass: f64, id: u32, owned: bool, h: f64, bin: u8);
-    let (deepest, need) = run(py, || {
+    let hot = if fields.contains("hot")? { Some(array::<bool>(fields, "hot")?) } else { None };
+    let hot = hot.as_ref().map(|h| slice(h, "hot")).transpose()?;
+    let walk = run(py, || {
         with_dim!(dim, D => {
             let d = Domain { pos: as_points::<D>(pos)?, mass, id, owned, boxsize: boxsize_array(&boxsize)? };
-            domain::blocks::limit_pass::<D>(kernel, &d, h, bin)
+            domain::blocks::limit_pass::<D>(kernel, &d, h, bin, hot)
         })
     })?;
-    Ok((deepest.into_pyarray(py), need.into_pyarray(py)))
+    Ok((walk.deepest.into_pyarray(py), walk.need.into_pyarray(py), walk.adjacent.into_pyarray(py)))
 }
 
 /// Kicks of the particles `which` by their own `dt`: new `(vel, u, alpha)`.

@@ -18,6 +18,7 @@ from mpi4py import MPI
 
 from .. import _core
 from . import exchange
+from .reduce import exact_sum
 
 #: Ticks of a segment (the serial ``TICKS``): bins 0 ..= ``MAX_DEPTH``.
 MAX_DEPTH = 40
@@ -61,9 +62,12 @@ def ticks_of(bins) -> np.ndarray:
 class Segment:
     """The scheduler's state shared by every rank (the serial ``Blocks`` less its arrays)."""
 
-    def __init__(self, t0=0.0, t1=0.0, ti_now=0, running=False, u_floor=0.0):
+    def __init__(self, t0=0.0, t1=0.0, ti_now=0, running=False, u_floor=0.0, u_hot=np.inf):
         self.t0, self.t1 = float(t0), float(t1)
         self.ti_now, self.running, self.u_floor = int(ti_now), bool(running), float(u_floor)
+        #: ``hot_bin_factor`` times the mean u at the segment's start: hotter particles share
+        #: one bin (infinite: none)
+        self.u_hot = float(u_hot)
 
     def time_of(self, ti):
         """Time of ticks ``ti`` (the serial ``time_of``)."""
@@ -155,11 +159,15 @@ class BlockSteps:
         f["u_pred"] = np.array(f["u"], dtype=np.float64)
         top = self._top_bin(length)
         seg.u_floor = self._energy_floor()
+        factor = self.scheme["hot_bin_factor"]
+        # the total-energy kicks' pairwise exchange conserves the energy without it
+        if factor > 0 and not self.scheme["total_energy"]:
+            seg.u_hot = factor * self._mean_u()
         dts = self._own_timesteps(seg.u_floor)
         bins = np.maximum(time_bins(dts, length), top)
-        deepest, need = self._limit_walk(bins)
+        deepest, need, shared = self._limit_walk(bins)
         everyone = np.ones(n, dtype=bool)
-        bins = self._apply_limits(everyone, bins, deepest, need)
+        bins = self._apply_limits(everyone, bins, deepest, need, shared)
         self._begin_steps(everyone, bins)
 
     def _top_bin(self, length: float) -> int:
@@ -193,13 +201,42 @@ class BlockSteps:
             "bin": bins.astype(np.uint8),
             "owner": np.full(n_own, comm.rank, dtype=np.int64),
         }
+        hot = self._hot()
+        if hot is not None:
+            sent["hot"] = hot
         with self._clock("exchange"):
             halo = exchange.halo(comm, sent, boxes, reaches, boxsize=self.boxsize)
-        local = self._local_from(sent, halo, ("pos", "mass", "id", "h", "bin"))
+        names = ("pos", "mass", "id", "h", "bin") + (() if hot is None else ("hot",))
+        local = self._local_from(sent, halo, names)
         local["owned"] = np.arange(len(local["mass"])) < n_own
-        deepest, need = _core.domain_limit(self.dim, self.kernel, self.boxsize, local)
+        deepest, need, adjacent = _core.domain_limit(self.dim, self.kernel, self.boxsize, local)
         need = self._requests_home(need, halo, n_own)
-        return deepest[:n_own].astype(np.int64), need
+        shared = None if hot is None else hot | self._flags_home(adjacent, halo, n_own)
+        return deepest[:n_own].astype(np.int64), need, shared
+
+    def _hot(self):
+        """The particles of the hot bin now (``u_pred > u_hot``), or None without one."""
+        seg = self._segment
+        if seg is None or not np.isfinite(seg.u_hot):
+            return None
+        return self.f["u_pred"] > seg.u_hot
+
+    def _mean_u(self) -> float:
+        """The mass-weighted mean u over every rank (exact sums, as the serial code's with
+        ``ordered_sums``)."""
+        f = self.f
+        return exact_sum(self.comm, f["mass"] * f["u"]) / exact_sum(self.comm, f["mass"])
+
+    def _flags_home(self, flags, halo, n_own) -> np.ndarray:
+        """The owned particles' flags: their own domain's, or'ed with those other ranks set on
+        their halo copies."""
+        mine = flags[:n_own].copy()
+        raised = np.flatnonzero(flags[n_own:])
+        payload = {"id": halo["id"][raised]}
+        with self._clock("exchange"):
+            got = exchange.migrate(self.comm, payload, halo["owner"][raised])
+        mine[self._local_index(got["id"])] = True
+        return mine
 
     def _requests_home(self, need, halo, n_own) -> np.ndarray:
         """The bins asked for the owned particles: their own domain's requests and the largest
@@ -243,12 +280,26 @@ class BlockSteps:
             raise RuntimeError(f"time step {dt} too small at t = {self.time}")
         return k
 
-    def _apply_limits(self, active, bins, deepest, need) -> np.ndarray:
+    def _apply_limits(self, active, bins, deepest, need, shared=None) -> np.ndarray:
         """``k_i >= max_j k_j - 2`` over the neighbours, ``k_i >= need_i``, no shallower than
-        the bins synchronised now (the serial ``apply_limits``, without the hot bin)."""
+        the bins synchronised now; then the particles ``shared`` (the hot bin's and their
+        neighbours) in the deepest bin any of them needs, over every rank, the sleeping ones
+        woken to it through ``need`` (the serial ``apply_limits``)."""
         bins = np.asarray(bins, dtype=np.int64).copy()
         k = np.maximum(np.maximum(bins, np.maximum(deepest - SPREAD, 0)), need)[active]
         bins[active] = self._synchronised(k)
+        if shared is None:
+            return bins
+        # a sleeping one: its bin, or the one a neighbour wakes it to
+        wants = np.where(active, bins, np.maximum(self.f["bin"].astype(np.int64), need))[shared]
+        local = int(wants.max()) if len(wants) else -1
+        k_hot = int(self.comm.allreduce(local, op=MPI.MAX))
+        if k_hot < 0:
+            return bins
+        k_hot = int(self._synchronised(np.array([k_hot]))[0])
+        bins[shared & active] = k_hot
+        asleep = shared & ~active
+        need[asleep] = np.maximum(need[asleep], k_hot)
         return bins
 
     def _wake_up(self, active, need) -> None:
@@ -347,7 +398,7 @@ class BlockSteps:
             self._migrate()
             active = self.f["ti_end"] == np.uint64(ti_next)
         f = self.f
-        deepest, need = self._evaluate_active(active, ti_next)
+        deepest, need, shared = self._evaluate_active(active, ti_next)
         f = self.f
         dt = np.zeros(len(f["mass"]))
         dt[active] = 0.5 * seg.step_length(f, active)
@@ -370,7 +421,7 @@ class BlockSteps:
         bins = f["bin"].astype(np.int64)
         # longer only one level at a time (and only where synchronised, see _apply_limits)
         bins[active] = np.maximum(want, np.maximum(bins[active] - 1, 0))
-        bins = self._apply_limits(active, bins, deepest, need)
+        bins = self._apply_limits(active, bins, deepest, need, shared)
         self._wake_up(active, need)
         self._begin_steps(active, bins)
 
@@ -383,6 +434,9 @@ class BlockSteps:
         blocks = {"bin": f["bin"], "evaluated": active}
         if self.scheme["total_energy"]:
             blocks["last"] = seg.time_of(f["ti_begin"])
+        hot = self._hot()
+        if hot is not None:
+            blocks["hot"] = hot
         now = float(seg.time_of(ti_next))
         return self._evaluate(
             f["vel_pred"], f["u_pred"], since, computed=active, blocks=blocks, now=now

@@ -55,6 +55,7 @@ CORE_FIELDS = {
     "curl_v": "curl_v",
     "dudt": "dudt",
     "dalpha": "dalpha",
+    "dedt": "dedt",
     "v_sig": "v_sig",
     "smoothed_energy": "energy",
     "smoothed_correction": "correction",
@@ -69,9 +70,8 @@ class Simulation(BlockSteps):
     :class:`sphkit.Simulation` (every rank passes the same initial state) plus ``comm``.
 
     The scheme options and their defaults are the serial ones: individual time steps with
-    total-energy kicks (:mod:`.blocks`) or global steps with internal-energy kicks. Not yet on
-    ranks: global steps with total-energy kicks, corrector iterations, and the shared hot bin
-    of internal-energy block steps (each refused with a message). ``fields()`` and
+    total-energy kicks (:mod:`.blocks`), or global steps with either kick and the corrector
+    iterations, or internal-energy block steps with their shared hot bin. ``fields()`` and
     ``diagnostics()`` gather to every rank.
     """
 
@@ -93,7 +93,6 @@ class Simulation(BlockSteps):
         pos = as_points(pos, "pos")
         n, dim = pos.shape
         _, self.scheme = scheme_options(kernel, scheme)
-        self._check_scheme()
         self._opts = _core_options(self.scheme)
         _core.check_scheme(self._opts)
         self.dim, self.kernel = dim, kernel
@@ -131,7 +130,8 @@ class Simulation(BlockSteps):
             "u": u.copy(),
             "h": h.copy(),
             "alpha": np.full(n, self._alpha0()),
-            **{k: zero.copy() for k in ("dudt", "dalpha", "div_v", "curl_v", "rho", "omega")},
+            **{k: zero.copy() for k in ("dudt", "dedt", "dalpha", "div_v", "curl_v", "rho")},
+            "omega": zero.copy(),
             **{k: zero.copy() for k in ("energy", "correction", "v_sig", "pressure", "sound")},
             "neighbours": np.zeros(n, np.uint32),
         }
@@ -206,7 +206,6 @@ class Simulation(BlockSteps):
         self.comm = MPI.COMM_WORLD if comm is None else comm
         self.dim, self.kernel = sim.dim, sim.kernel
         self.scheme = {**SCHEME_DEFAULTS, **sim.scheme}
-        self._check_scheme()
         self._opts = _core_options(
             {k: v for k, v in self.scheme.items() if k in SCHEME_DEFAULTS and k != "ordered_sums"}
         )
@@ -233,7 +232,9 @@ class Simulation(BlockSteps):
         seg = np.asarray(st["blocks_segment"], dtype=np.float64)
         running = bool(st["blocks_running"])
         if self._individual and (running or seg[1] > seg[0]):  # a segment began
-            self._segment = Segment(seg[0], seg[1], int(st["blocks_ti_now"]), running, seg[2])
+            u_hot = seg[4] if len(seg) > 4 else np.inf
+            ti_now = int(st["blocks_ti_now"])
+            self._segment = Segment(seg[0], seg[1], ti_now, running, seg[2], u_hot)
 
     @property
     def _individual(self) -> bool:
@@ -244,22 +245,6 @@ class Simulation(BlockSteps):
         #: force pass; ``halo_density``: of the density pass, repeats included).
         self.migrated, self.halo_copies, self.halo_density = 0, 0, 0
         self.timing = dict.fromkeys(TIMERS, 0.0)
-
-    def _check_scheme(self) -> None:
-        s = self.scheme
-        if s["timesteps"] == "global" and s["total_energy"]:
-            raise ValueError(
-                "total_energy: not supported by sphkit.mpi with global steps yet (use false, or "
-                'timesteps = "individual", the default)'
-            )
-        if s["timesteps"] == "global" and s["corrector_iterations"]:
-            raise ValueError("corrector_iterations: not supported by sphkit.mpi yet (use 0)")
-        if s["timesteps"] == "individual" and not s["total_energy"] and s["hot_bin_factor"] > 0:
-            raise ValueError(
-                "hot_bin_factor: the shared hot bin of internal-energy block steps is not "
-                "supported by sphkit.mpi (use total_energy = true, the default, or "
-                "hot_bin_factor = 0)"
-            )
 
     def state(self) -> dict:
         """The whole state in the serial core's layout (``sphkit.Simulation._core.state()``),
@@ -300,7 +285,7 @@ class Simulation(BlockSteps):
         for core, ours in BLOCK_FIELDS.items():
             st[core] = every[ours]
         # t0, t1, u_floor, the serial tree's volume (0: its first sub-step rebuilds), u_hot
-        st["blocks_segment"] = np.array([seg.t0, seg.t1, seg.u_floor, 0.0, np.inf])
+        st["blocks_segment"] = np.array([seg.t0, seg.t1, seg.u_floor, 0.0, seg.u_hot])
         st["blocks_ti_now"] = seg.ti_now
         st["blocks_running"] = seg.running
         return st
@@ -435,6 +420,16 @@ class Simulation(BlockSteps):
         for k in ("h", "rho", "omega", "div_v", "curl_v", "neighbours", "energy", "correction"):
             f[k] = _computed(f[k], d[k][:n_own], computed)
         f["alpha"] = _computed(f["alpha"], d["alpha"][:n_own], computed)
+        return self._forces(vel, u, computed, blocks, now)
+
+    def _forces(self, vel, u, computed=None, blocks=None, now=None):
+        """The force pass of :meth:`_evaluate` alone (the densities as they are): for the
+        corrector iterations, and after the density pass."""
+        f, comm = self.f, self.comm
+        n_own = len(f["mass"])
+        if computed is None:
+            computed = np.ones(n_own, dtype=bool)
+        where = f["pos"][computed]
         h_computed = f["h"][computed]
         support = float(h_computed.max()) if len(h_computed) else 0.0
         boxes, reach = self._boxes(support, where)
@@ -458,7 +453,7 @@ class Simulation(BlockSteps):
             )
         acc = out["acc"][: n_own * self.dim].reshape(n_own, self.dim)
         f["acc"] = _computed(f["acc"], acc, computed)
-        for k in ("dudt", "v_sig", "dalpha"):
+        for k in ("dudt", "dedt", "v_sig", "dalpha"):
             f[k] = _computed(f[k], out[k][:n_own], computed)
         # every particle's pressure and sound speed, from its (predicted) rho and u
         for k in ("pressure", "sound"):
@@ -468,7 +463,10 @@ class Simulation(BlockSteps):
         if self.scheme["total_energy"]:
             self._book_exchange(out, halo, computed, n_own)
         need = self._requests_home(out["need"], halo, n_own)
-        return out["deepest"][:n_own].astype(np.int64), need
+        shared = None
+        if "hot" in blocks:  # the hot bin's particles and their neighbours
+            shared = blocks["hot"] | self._flags_home(out["adjacent"], halo, n_own)
+        return out["deepest"][:n_own].astype(np.int64), need, shared
 
     def _local_from(self, fields, halo, names) -> dict:
         out = {}
@@ -490,6 +488,7 @@ class Simulation(BlockSteps):
                 "acc": np.ascontiguousarray(f["acc"]).ravel(),
                 "dudt": f["dudt"],
                 "dalpha": f["dalpha"],
+                "dedt": f["dedt"],
             },
             half,
         )
@@ -552,12 +551,34 @@ class Simulation(BlockSteps):
         vel_pred = f["vel"] + half * f["acc"]
         u_pred = f["u"] + half * f["dudt"]
         self._evaluate(vel_pred, u_pred, dt)
+        v_half, u_half, alpha_half = f["vel"].copy(), f["u"].copy(), f["alpha"].copy()
         self._kick(half)
+        # the serial corrector: forces again with the corrected v, u while the prediction was
+        # off by more than corrector_tol (the error a maximum over the ranks: exact)
+        for _ in range(self.scheme["corrector_iterations"]):
+            if self._prediction_error(vel_pred, u_pred) <= self.scheme["corrector_tol"]:
+                break
+            vel_pred, u_pred = self.f["vel"].copy(), self.f["u"].copy()
+            back = (v_half.copy(), u_half.copy(), alpha_half.copy())
+            self.f["vel"], self.f["u"], self.f["alpha"] = back
+            self._forces(vel_pred, u_pred)
+            self._kick(half)
         self.time += dt
         self.steps += 1
         self.updates += self.n
         self.dt = self._timestep()
         self._log.append(self._diagnostics())
+
+    def _prediction_error(self, vel_pred, u_pred) -> float:
+        """The serial ``prediction_error``: ``max(|v - v_pred| / v_sig,max, |u - u_pred| / u)``
+        over every particle (maxima over the ranks)."""
+        f = self.f
+        vs = float(f["v_sig"].max()) if len(f["v_sig"]) else 0.0
+        vmax = max(self.comm.allreduce(vs, op=MPI.MAX), 1e-300)
+        dv = np.sqrt(((f["vel"] - vel_pred) ** 2).sum(axis=1)) / vmax
+        du = np.abs(f["u"] - u_pred) / np.maximum(np.abs(f["u"]), 1e-300)
+        local = float(np.maximum(dv, du).max()) if len(du) else 0.0
+        return self.comm.allreduce(local, op=MPI.MAX)
 
     def _migrate(self) -> None:
         """Particles that left this rank's key range to their new owners (collective)."""

@@ -13,7 +13,7 @@ use crate::integrate::leapfrog::kick_block_particle;
 use crate::kernel::KernelKind;
 use crate::space::Periodic;
 use rayon::prelude::*;
-use std::sync::atomic::AtomicU8;
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 
 /// Drift a domain's particles by `dt`: positions, the predicted v and u, and rho, h from div v
 /// (the serial [`drift_predicted`]).
@@ -51,24 +51,45 @@ pub fn kick_each<const D: usize>(
         });
 }
 
+/// What the limiter's walk finds, in the domain's order.
+pub struct LimitPass {
+    /// Each owned particle's deepest neighbour bin (zero for the halo copies).
+    pub deepest: Vec<u8>,
+    /// The bins the owned particles ask each particle for (halo copies' requests go to their
+    /// owners, who take the largest).
+    pub need: Vec<u8>,
+    /// With `hot`: the particles that are not hot but have a hot neighbour (else empty).
+    pub adjacent: Vec<bool>,
+}
+
 /// The limiter's walk at a segment's start (the serial `limit_bins`): each owned particle's
-/// deepest neighbour bin within its own support, and the bins it asks its neighbours for (halo
-/// copies' requests go to their owners, who take the largest). Returns `(deepest, need)` in the
-/// domain's order (deepest zero for the halo copies).
+/// deepest neighbour bin within its own support and the bins it asks its neighbours for; with
+/// `hot` (the hot bin's particles), the flags of their other neighbours.
 pub fn limit_pass<const D: usize>(
     kernel: KernelKind,
     d: &Domain<'_, D>,
     h: &[f64],
     bins: &[u8],
-) -> Result<(Vec<u8>, Vec<u8>)> {
+    hot: Option<&[bool]>,
+) -> Result<LimitPass> {
     let (tree, perm) = tree_of(d)?;
     let n = perm.len();
     let h_t: Vec<f64> = perm.iter().map(|&p| h[p]).collect();
     let bins_t: Vec<u8> = perm.iter().map(|&p| bins[p]).collect();
     let owned_t: Vec<bool> = perm.iter().map(|&p| d.owned[p]).collect();
     let need: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
-    let limiter =
-        BinLimiter { bins: &bins_t, need: &need, spread: SPREAD, hot: None, adjacent: None };
+    let hot_t: Option<Vec<bool>> = hot.map(|h| perm.iter().map(|&p| h[p]).collect());
+    let flags: Vec<AtomicBool> = match hot {
+        Some(_) => (0..n).map(|_| AtomicBool::new(false)).collect(),
+        None => Vec::new(),
+    };
+    let limiter = BinLimiter {
+        bins: &bins_t,
+        need: &need,
+        spread: SPREAD,
+        hot: hot_t.as_deref(),
+        adjacent: hot.map(|_| &flags[..]),
+    };
     let support = kernel.support();
     let deepest_t: Vec<u8> = (0..n)
         .into_par_iter()
@@ -84,9 +105,13 @@ pub fn limit_pass<const D: usize>(
         .collect();
     let mut deepest = vec![0u8; n];
     let mut asked = vec![0u8; n];
+    let mut adjacent = vec![false; flags.len()];
     for (t, &p) in perm.iter().enumerate() {
         deepest[p] = deepest_t[t];
-        asked[p] = need[t].load(std::sync::atomic::Ordering::Relaxed);
+        asked[p] = need[t].load(Ordering::Relaxed);
+        if let Some(a) = flags.get(t) {
+            adjacent[p] = a.load(Ordering::Relaxed);
+        }
     }
-    Ok((deepest, asked))
+    Ok(LimitPass { deepest, need: asked, adjacent })
 }

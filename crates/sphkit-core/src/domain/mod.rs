@@ -18,8 +18,9 @@ use crate::hydro::derived;
 use crate::hydro::exchange::Exchange;
 use crate::hydro::force::{force_loop, BinLimiter, ForceInput};
 use crate::hydro::pressure_energy::Smoothed;
-use crate::hydro::viscosity::{kicked_alpha, switch_rate};
+use crate::hydro::viscosity::switch_rate;
 use crate::hydro::{Formulation, HydroOptions, Switch};
+use crate::integrate::leapfrog::{kick_all, KickRates};
 use crate::integrate::timestep::{particle_timestep, StepInput};
 use crate::kernel::{with_kernel, KernelKind};
 
@@ -27,7 +28,7 @@ use crate::smoothing::HRhoOptions;
 use crate::space::Periodic;
 use crate::tree::{KdTree, DEFAULT_LEAFSIZE};
 use rayon::prelude::*;
-use std::sync::atomic::AtomicU8;
+use std::sync::atomic::{AtomicBool, AtomicU8};
 
 /// A domain's particles (owned first or not: `owned` says which), in any order.
 pub struct Domain<'a, const D: usize> {
@@ -74,6 +75,8 @@ pub struct ForcePass<const D: usize> {
     pub acc: Vec<[f64; D]>,
     /// du/dt.
     pub dudt: Vec<f64>,
+    /// de/dt = du/dt + v . a (total-energy kicks of the global step).
+    pub dedt: Vec<f64>,
     /// Largest signal velocities.
     pub v_sig: Vec<f64>,
     /// d alpha / dt of the Morris & Monaghan switch (else zero).
@@ -94,6 +97,9 @@ pub struct ForcePass<const D: usize> {
     /// ... and the energies given to the sleeping neighbours: `(domain index of j, id of the
     /// giver i, energy per unit mass of j)`, in no particular order (the receiver sorts them).
     pub ledger: Vec<(u32, u32, f64)>,
+    /// ... with hot particles ([`BinFields::hot`]): the particles that are not hot but have a
+    /// hot neighbour (halo copies' flags for their owners; else empty).
+    pub adjacent: Vec<bool>,
 }
 
 /// The time-bin state the force pass of individual time steps needs of every particle (owned
@@ -107,6 +113,8 @@ pub struct BinFields<'a> {
     pub last: Option<&'a [f64]>,
     /// The time of this evaluation.
     pub now: f64,
+    /// The particles that share one bin (internal-energy block steps' hot bin; else None).
+    pub hot: Option<&'a [bool]>,
 }
 
 /// What the force pass needs of every particle (owned and halo), in the domain's order.
@@ -264,12 +272,17 @@ pub fn force_pass<const D: usize>(
         };
         let bin_t = bins.map(|b| take(b.bins, &perm));
         let need: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
+        let hot_t = bins.and_then(|b| b.hot).map(|h| take(h, &perm));
+        let adjacent: Vec<AtomicBool> = match hot_t {
+            Some(_) => (0..n).map(|_| AtomicBool::new(false)).collect(),
+            None => Vec::new(),
+        };
         let limiter = bin_t.as_ref().map(|b| BinLimiter {
             bins: b,
             need: &need,
             spread: crate::integrate::blocks::SPREAD,
-            hot: None,
-            adjacent: None,
+            hot: hot_t.as_deref(),
+            adjacent: hot_t.as_ref().map(|_| &adjacent[..]),
         });
         let evaluated = bins.map(|b| take(b.evaluated, &perm));
         let last = bins.and_then(|b| b.last).map(|l| take(l, &perm));
@@ -283,9 +296,10 @@ pub fn force_pass<const D: usize>(
             exchange.as_ref(),
         );
         let need: Vec<u8> = need.into_iter().map(AtomicU8::into_inner).collect();
-        (out, ledger, need)
+        let adjacent: Vec<bool> = adjacent.into_iter().map(AtomicBool::into_inner).collect();
+        (out, ledger, need, adjacent)
     });
-    let (out, ledger, need) = out;
+    let (out, ledger, need, adjacent) = out;
     // tree positions to the domain's order; the giver by its id
     let ledger = ledger
         .into_iter()
@@ -298,6 +312,10 @@ pub fn force_pass<const D: usize>(
     Ok(ForcePass {
         acc: put_back(&perm, |t| out[t].acc),
         dudt: put_back(&perm, |t| out[t].dudt),
+        // (as the serial force evaluation)
+        dedt: put_back(&perm, |t| {
+            out[t].dudt + (0..D).map(|a| vel[t][a] * out[t].acc[a]).sum::<f64>()
+        }),
         v_sig: put_back(&perm, |t| out[t].v_sig),
         dalpha: put_back(&perm, |t| {
             if owned[t] {
@@ -312,32 +330,21 @@ pub fn force_pass<const D: usize>(
         need: if blocks { put_back(&perm, |t| need[t]) } else { Vec::new() },
         exchange: if with_exchange { put_back(&perm, |t| out[t].exchange) } else { Vec::new() },
         ledger,
+        adjacent: if adjacent.is_empty() { adjacent } else { put_back(&perm, |t| adjacent[t]) },
     })
 }
 
-/// Half a kick (the serial leapfrog's `kick`): `v += dt a`, `u += dt du/dt`, alpha of the
-/// Morris & Monaghan switch.
-#[allow(clippy::too_many_arguments)]
+/// Half a kick (the serial leapfrog's `kick`): `v += dt a`, `u += dt du/dt` (or with
+/// total-energy kicks `e = u + v^2/2 += dt de/dt`), alpha of the Morris & Monaghan switch.
 pub fn kick<const D: usize>(
     opts: &HydroOptions,
     vel: &mut [[f64; D]],
     u: &mut [f64],
     alpha: &mut [f64],
-    acc: &[[f64; D]],
-    dudt: &[f64],
-    dalpha: &[f64],
+    rates: KickRates<'_, D>,
     dt: f64,
 ) {
-    vel.par_iter_mut().zip(acc.par_iter()).for_each(|(v, a)| {
-        for k in 0..D {
-            v[k] += dt * a[k];
-        }
-    });
-    u.par_iter_mut().zip(dudt.par_iter()).for_each(|(u, du)| *u += dt * du);
-    alpha
-        .par_iter_mut()
-        .zip(dalpha.par_iter())
-        .for_each(|(a, &da)| *a = kicked_alpha(opts, *a, da, dt));
+    kick_all(opts, vel, u, alpha, rates, dt);
 }
 
 /// The drift `x += dt v`, wrapped into a periodic box.

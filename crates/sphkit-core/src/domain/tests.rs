@@ -198,9 +198,10 @@ fn domains_give_the_whole_sets_bins_and_exchange() {
         let b: Vec<u8> = idx.iter().map(|&i| bins[i]).collect();
         let e: Vec<bool> = idx.iter().map(|&i| evaluated[i]).collect();
         let l: Vec<f64> = idx.iter().map(|&i| last[i]).collect();
-        let bf = BinFields { bins: &b, evaluated: &e, last: Some(&l), now: 0.05 };
+        let bf = BinFields { bins: &b, evaluated: &e, last: Some(&l), now: 0.05, hot: None };
         let f = force_pass(kernel, &opts, &dom, &ff, Some(&bf)).unwrap();
-        let walk = blocks::limit_pass(kernel, &dom, &hh, &b).unwrap();
+        let walk = blocks::limit_pass(kernel, &dom, &hh, &b, None).unwrap();
+        let walk = (walk.deepest, walk.need);
         (f, walk)
     };
     let everyone: Vec<usize> = (0..n).collect();

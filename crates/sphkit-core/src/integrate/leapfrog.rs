@@ -119,17 +119,9 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn kick(&mut self, half: f64) {
-        let (acc, dudt, dedt) = (&self.acc, &self.dudt, &self.dedt);
-        let total = self.opts.total_energy;
-        self.vel.par_iter_mut().zip(self.u.par_iter_mut()).enumerate().for_each(|(i, (v, u))| {
-            let r = Rates { acc: &acc[i], dudt: dudt[i], dedt: dedt[i] };
-            kick_particle(v, u, r, half, total);
-        });
-        let opts = &self.opts;
-        self.alpha
-            .par_iter_mut()
-            .zip(self.dalpha.par_iter())
-            .for_each(|(a, &da)| *a = kicked_alpha(opts, *a, da, half));
+        let rates =
+            KickRates { acc: &self.acc, dudt: &self.dudt, dedt: &self.dedt, dalpha: &self.dalpha };
+        kick_all(&self.opts, &mut self.vel, &mut self.u, &mut self.alpha, rates, half);
     }
 
     /// One kick of particle i's v, u and alpha by `dt` (individual time steps). With
@@ -154,6 +146,40 @@ impl<const D: usize> Simulation<D> {
             })
             .reduce(|| 0.0, f64::max)
     }
+}
+
+/// Every particle's rates for a kick of the global step.
+#[derive(Clone, Copy)]
+pub struct KickRates<'a, const D: usize> {
+    /// Accelerations.
+    pub acc: &'a [[f64; D]],
+    /// du/dt.
+    pub dudt: &'a [f64],
+    /// de/dt (total-energy kicks).
+    pub dedt: &'a [f64],
+    /// d alpha/dt of the Morris & Monaghan switch.
+    pub dalpha: &'a [f64],
+}
+
+/// The global step's kick of every particle by `dt`: v, u (or with total-energy kicks e = u +
+/// v^2/2) and alpha; the serial leapfrog and a decomposed run's domains share it.
+pub fn kick_all<const D: usize>(
+    opts: &crate::hydro::HydroOptions,
+    vel: &mut [[f64; D]],
+    u: &mut [f64],
+    alpha: &mut [f64],
+    r: KickRates<'_, D>,
+    dt: f64,
+) {
+    let total = opts.total_energy;
+    vel.par_iter_mut().zip(u.par_iter_mut()).enumerate().for_each(|(i, (v, u))| {
+        let rates = Rates { acc: &r.acc[i], dudt: r.dudt[i], dedt: r.dedt[i] };
+        kick_particle(v, u, rates, dt, total);
+    });
+    alpha
+        .par_iter_mut()
+        .zip(r.dalpha.par_iter())
+        .for_each(|(a, &da)| *a = kicked_alpha(opts, *a, da, dt));
 }
 
 /// One kick by `dt` of a particle's v, u and alpha with its rates `(a, du/dt, d alpha/dt)`, as
