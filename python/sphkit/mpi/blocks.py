@@ -342,22 +342,12 @@ class BlockSteps:
         self.dt = float(seg.time_of(self._global_min_ticks()) - seg.time_of(seg.ti_now))
 
     def _kick_each(self, dt, which) -> None:
-        f = self.f
-        vel, u, alpha = _core.domain_kick_each(
-            self.dim,
-            self._opts,
-            {
-                "vel": np.ascontiguousarray(f["vel"]).ravel(),
-                "u": f["u"],
-                "alpha": f["alpha"],
-                "acc": np.ascontiguousarray(f["acc"]).ravel(),
-                "dudt": f["dudt"],
-                "dalpha": f["dalpha"],
-                "dt": np.ascontiguousarray(dt, dtype=np.float64),
-                "which": np.ascontiguousarray(which, dtype=bool),
-            },
+        """Kick the particles ``which`` by their own ``dt``."""
+        fields = self._kick_fields(
+            dt=np.ascontiguousarray(dt, dtype=np.float64),
+            which=np.ascontiguousarray(which, dtype=bool),
         )
-        f["vel"], f["u"], f["alpha"] = vel.reshape(-1, self.dim), u, alpha
+        self._kicked(*_core.domain_kick_each(self.dim, self._opts, fields))
 
     # -- the sub-step ------------------------------------------------------------------------
     def _drift_blocks(self, dt: float) -> None:
@@ -469,22 +459,9 @@ class BlockSteps:
         ``predicted_diagnostics``; sums over ranks for diagnostics only)."""
         f = self.f
         m, vp = f["mass"], f["vel_pred"]
-        v2 = (vp**2).sum(axis=1)
         if self.scheme["total_energy"]:
+            v2 = (vp**2).sum(axis=1)
             internal = m * (f["u"] + 0.5 * ((f["vel"] ** 2).sum(axis=1) - v2))
         else:
             internal = m * f["u_pred"]
-        local = np.concatenate(
-            [[m.sum()], (m[:, None] * vp).sum(axis=0), [0.5 * (m * v2).sum(), internal.sum()]]
-        )
-        total = self.comm.allreduce(local, op=MPI.SUM)
-        d = self.dim
-        mom = np.zeros(3)
-        mom[:d] = total[1 : 1 + d]
-        return {
-            "time": float(self.time),
-            "mass": float(total[0]),
-            "momentum": mom,
-            "kinetic": float(total[1 + d]),
-            "internal": float(total[2 + d]),
-        }
+        return self._diagnostics(vel=vp, internal=internal)

@@ -29,7 +29,7 @@ from ..sim.simulation import (
     scheme_options,
 )
 from . import decompose, exchange
-from .blocks import BLOCK_FIELDS, BlockSteps, Segment
+from .blocks import BLOCK_FIELDS, BlockSteps, Segment, time_bins
 from .reduce import exact_sum
 
 #: Halo reach of the density loop, in units of the largest support of a rank's particles
@@ -329,9 +329,9 @@ class Simulation(BlockSteps):
         dts = self._dts
         lo = self.comm.allreduce(float(dts.min()) if len(dts) else np.inf, op=MPI.MIN)
         hi = self.comm.allreduce(float(dts.max()) if len(dts) else 0.0, op=MPI.MAX)
-        levels = int(_time_bins(np.array([lo]), max(hi, lo))[0])
+        levels = int(time_bins(np.array([lo]), max(hi, lo))[0])
         top = lo * 2.0**levels
-        bins = np.minimum(_time_bins(dts, top), levels)
+        bins = np.minimum(time_bins(dts, top), levels)
         local = np.bincount(bins, minlength=levels + 1).astype(np.int64)
         return _allreduce(self.comm, local, MPI.SUM)
 
@@ -378,6 +378,10 @@ class Simulation(BlockSteps):
         h = self.f["h"]
         return DENSITY_MARGIN * (float(h.max()) if len(h) else 0.0)
 
+    def _all_or(self, computed) -> np.ndarray:
+        """``computed``, or every owned particle where it is None."""
+        return np.ones(len(self.f["mass"]), dtype=bool) if computed is None else computed
+
     def _evaluate(self, vel, u, since, computed=None, blocks=None, now=None):
         """Densities and forces of the owned particles ``computed`` (all: None) at the current
         positions, with the (predicted) velocities and energies ``vel`` and ``u``, ``since``
@@ -387,8 +391,7 @@ class Simulation(BlockSteps):
         neighbour bins and requested bins."""
         f, comm = self.f, self.comm
         n_own = len(f["mass"])
-        if computed is None:
-            computed = np.ones(n_own, dtype=bool)
+        computed = self._all_or(computed)
         where = f["pos"][computed]
         h_computed = f["h"][computed]
         f_pred = dict(f, vel=vel, u=u)
@@ -427,8 +430,7 @@ class Simulation(BlockSteps):
         corrector iterations, and after the density pass."""
         f, comm = self.f, self.comm
         n_own = len(f["mass"])
-        if computed is None:
-            computed = np.ones(n_own, dtype=bool)
+        computed = self._all_or(computed)
         where = f["pos"][computed]
         h_computed = f["h"][computed]
         support = float(h_computed.max()) if len(h_computed) else 0.0
@@ -476,23 +478,25 @@ class Simulation(BlockSteps):
         out["owned"] = np.arange(len(out["mass"])) < len(fields["mass"])
         return out
 
-    def _kick(self, half: float) -> None:
+    def _kick_fields(self, **extra) -> dict:
+        """What the core's kicks read: v, u, alpha and their rates (plus ``extra``)."""
         f = self.f
-        vel, u, alpha = _core.domain_kick(
-            self.dim,
-            self._opts,
-            {
-                "vel": np.ascontiguousarray(f["vel"]).ravel(),
-                "u": f["u"],
-                "alpha": f["alpha"],
-                "acc": np.ascontiguousarray(f["acc"]).ravel(),
-                "dudt": f["dudt"],
-                "dalpha": f["dalpha"],
-                "dedt": f["dedt"],
-            },
-            half,
-        )
-        f["vel"], f["u"], f["alpha"] = vel.reshape(-1, self.dim), u, alpha
+        return {
+            "vel": np.ascontiguousarray(f["vel"]).ravel(),
+            "u": f["u"],
+            "alpha": f["alpha"],
+            "acc": np.ascontiguousarray(f["acc"]).ravel(),
+            "dudt": f["dudt"],
+            "dalpha": f["dalpha"],
+            **extra,
+        }
+
+    def _kicked(self, vel, u, alpha) -> None:
+        self.f["vel"], self.f["u"], self.f["alpha"] = vel.reshape(-1, self.dim), u, alpha
+
+    def _kick(self, half: float) -> None:
+        fields = self._kick_fields(dedt=self.f["dedt"])
+        self._kicked(*_core.domain_kick(self.dim, self._opts, fields, half))
 
     def _energy_floor(self) -> float:
         f = self.f
@@ -633,14 +637,18 @@ class Simulation(BlockSteps):
         self.advance_to(t_end, max_steps)
 
     # -- output ------------------------------------------------------------------------------
-    def _diagnostics(self) -> dict:
+    def _diagnostics(self, vel=None, internal=None) -> dict:
+        """Mass, momentum and energies summed over the ranks, from the velocities ``vel`` and
+        the internal energies ``internal`` (m u) of the particles (default: their own)."""
         f = self.f
         m = f["mass"]
+        vel = f["vel"] if vel is None else vel
+        internal = m * f["u"] if internal is None else internal
         local = np.concatenate(
             [
                 [m.sum()],
-                (m[:, None] * f["vel"]).sum(axis=0),
-                [0.5 * (m * (f["vel"] ** 2).sum(axis=1)).sum(), (m * f["u"]).sum()],
+                (m[:, None] * vel).sum(axis=0),
+                [0.5 * (m * (vel**2).sum(axis=1)).sum(), internal.sum()],
             ]
         )
         total = self.comm.allreduce(local, op=MPI.SUM)
@@ -702,18 +710,6 @@ def _padded(lo: np.ndarray, hi: np.ndarray):
     """``(lo, length)`` of the extent ``[lo, hi]`` grown by half its size on each side."""
     pad = 0.5 * np.maximum(hi - lo, 1e-300)
     return lo - pad, (hi - lo) + 2 * pad
-
-
-def _time_bins(dt: np.ndarray, top: float, deepest: int = 56) -> np.ndarray:
-    """The serial core's ``time_bin``: the smallest k with ``top / 2^k <= dt``."""
-    k = np.zeros(len(dt), dtype=np.int64)
-    step = np.full(len(dt), float(top))
-    while True:
-        longer = (step > dt) & (k < deepest)
-        if not longer.any():
-            return k
-        step[longer] *= 0.5
-        k[longer] += 1
 
 
 def _allreduce(comm, x: np.ndarray, op) -> np.ndarray:
