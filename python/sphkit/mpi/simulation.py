@@ -387,8 +387,9 @@ class Simulation(BlockSteps):
         positions, with the (predicted) velocities and energies ``vel`` and ``u``, ``since``
         each one's last evaluation. With ``blocks`` (individual steps: every owned particle's
         ``bin``, ``evaluated`` flag and, with total-energy kicks, ``last`` step start; ``now``
-        the time), the limiter and the exchange too: returns the owned particles' deepest
-        neighbour bins and requested bins."""
+        the time; with the hot bin, ``hot`` flags), the limiter and the exchange too: returns
+        the owned particles' deepest neighbour bins, requested bins and the flags of the hot
+        bin's particles and their neighbours (None without a hot bin)."""
         f, comm = self.f, self.comm
         n_own = len(f["mass"])
         computed = self._all_or(computed)
