@@ -18,7 +18,6 @@ from mpi4py import MPI
 
 from .. import _core
 from . import exchange
-from .reduce import exact_sum
 
 #: Ticks of a segment (the serial ``TICKS``): bins 0 ..= ``MAX_DEPTH``.
 MAX_DEPTH = 40
@@ -85,14 +84,21 @@ class BlockSteps:
     simulation's fields ``f``, its passes and its communicator)."""
 
     # -- state -------------------------------------------------------------------------------
+    def _fresh_blocks(self) -> dict:
+        """Block arrays of synchronised particles: bin 0, no step yet, predictions = state."""
+        f, n = self.f, len(self.f["mass"])
+        return {
+            "ti_begin": np.zeros(n, np.uint64),
+            "ti_end": np.zeros(n, np.uint64),
+            "bin": np.zeros(n, np.uint8),
+            "vel_pred": np.array(f["vel"], dtype=np.float64),
+            "u_pred": np.array(f["u"], dtype=np.float64),
+        }
+
     def _init_blocks(self) -> None:
         """Block arrays for a state that has none (before the first segment)."""
-        f, n = self.f, len(self.f["mass"])
-        f.setdefault("ti_begin", np.zeros(n, np.uint64))
-        f.setdefault("ti_end", np.zeros(n, np.uint64))
-        f.setdefault("bin", np.zeros(n, np.uint8))
-        f.setdefault("vel_pred", np.array(f["vel"], dtype=np.float64))
-        f.setdefault("u_pred", np.array(f["u"], dtype=np.float64))
+        for k, v in self._fresh_blocks().items():
+            self.f.setdefault(k, v)
 
     def _global_min_ticks(self) -> int:
         ends = self.f["ti_end"]
@@ -150,13 +156,9 @@ class BlockSteps:
         length = t_end - self.time
         if not (length > 0.0 and np.isfinite(length)):
             raise RuntimeError(f"time step {length} too small at t = {self.time}")
-        f, n = self.f, len(self.f["mass"])
+        n = len(self.f["mass"])
         seg = self._segment = Segment(self.time, t_end, 0, True)
-        f["ti_begin"] = np.zeros(n, np.uint64)
-        f["ti_end"] = np.zeros(n, np.uint64)
-        f["bin"] = np.zeros(n, np.uint8)
-        f["vel_pred"] = np.array(f["vel"], dtype=np.float64)
-        f["u_pred"] = np.array(f["u"], dtype=np.float64)
+        self.f.update(self._fresh_blocks())
         top = self._top_bin(length)
         seg.u_floor = self._energy_floor()
         factor = self.scheme["hot_bin_factor"]
@@ -173,18 +175,6 @@ class BlockSteps:
     def _top_bin(self, length: float) -> int:
         dt_max = self.scheme["dt_max"]
         return int(time_bins(np.array([dt_max]), length)[0]) if np.isfinite(dt_max) else 0
-
-    def _own_timesteps(self, u_floor: float, which=slice(None)) -> np.ndarray:
-        """The own time steps of the particles ``which`` (all: every particle)."""
-        f = self.f
-        fields = {
-            "h": f["h"][which],
-            "v_sig": f["v_sig"][which],
-            "acc": np.ascontiguousarray(f["acc"][which]).ravel(),
-            "u": f["u"][which],
-            "dudt": f["dudt"][which],
-        }
-        return _core.domain_timesteps(self.dim, self._opts, fields, u_floor)
 
     def _limit_walk(self, bins):
         """The limiter's walk over each owned particle's support (the serial ``limit_bins``):
@@ -220,12 +210,6 @@ class BlockSteps:
         if seg is None or not np.isfinite(seg.u_hot):
             return None
         return self.f["u_pred"] > seg.u_hot
-
-    def _mean_u(self) -> float:
-        """The mass-weighted mean u over every rank (exact sums, as the serial code's with
-        ``ordered_sums``)."""
-        f = self.f
-        return exact_sum(self.comm, f["mass"] * f["u"]) / exact_sum(self.comm, f["mass"])
 
     def _flags_home(self, flags, halo, n_own) -> np.ndarray:
         """The owned particles' flags: their own domain's, or'ed with those other ranks set on

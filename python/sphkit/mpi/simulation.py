@@ -499,22 +499,29 @@ class Simulation(BlockSteps):
         fields = self._kick_fields(dedt=self.f["dedt"])
         self._kicked(*_core.domain_kick(self.dim, self._opts, fields, half))
 
-    def _energy_floor(self) -> float:
+    def _mean_u(self) -> float:
+        """The mass-weighted mean u over every rank (exact sums, as the serial code's with
+        ``ordered_sums``)."""
         f = self.f
-        mass = exact_sum(self.comm, f["mass"])
-        mu = exact_sum(self.comm, f["mass"] * f["u"])
-        return self.scheme["energy_floor"] * (mu / mass)
+        return exact_sum(self.comm, f["mass"] * f["u"]) / exact_sum(self.comm, f["mass"])
 
-    def _timestep(self) -> float:
+    def _energy_floor(self) -> float:
+        return self.scheme["energy_floor"] * self._mean_u()
+
+    def _own_timesteps(self, u_floor: float, which=slice(None)) -> np.ndarray:
+        """The own time steps of the particles ``which`` (all: every particle)."""
         f = self.f
         fields = {
-            "h": f["h"],
-            "v_sig": f["v_sig"],
-            "acc": np.ascontiguousarray(f["acc"]).ravel(),
-            "u": f["u"],
-            "dudt": f["dudt"],
+            "h": f["h"][which],
+            "v_sig": f["v_sig"][which],
+            "acc": np.ascontiguousarray(f["acc"][which]).ravel(),
+            "u": f["u"][which],
+            "dudt": f["dudt"][which],
         }
-        dts = _core.domain_timesteps(self.dim, self._opts, fields, self._energy_floor())
+        return _core.domain_timesteps(self.dim, self._opts, fields, u_floor)
+
+    def _timestep(self) -> float:
+        dts = self._own_timesteps(self._energy_floor())
         self._dts = dts
         dt = self.comm.allreduce(float(dts.min()) if len(dts) else np.inf, op=MPI.MIN)
         if not (np.isfinite(dt) and dt > 1e-300):

@@ -4,11 +4,11 @@
 //! segment's start. Each is the serial scheduler's own function ([`crate::integrate::blocks`]),
 //! so a particle gets the same bits on any number of ranks.
 
-use super::{tree_of, Domain};
+use super::{invert, put_back, take, tree_of, Domain};
 use crate::error::Result;
 use crate::hydro::force::BinLimiter;
 use crate::hydro::HydroOptions;
-use crate::integrate::blocks::{drift_predicted, DriftRates, Predicted, SPREAD};
+use crate::integrate::blocks::{drift_predicted, limiter_walk, DriftRates, Predicted, SPREAD};
 use crate::integrate::leapfrog::kick_block_particle;
 use crate::kernel::KernelKind;
 use crate::space::Periodic;
@@ -74,11 +74,9 @@ pub fn limit_pass<const D: usize>(
 ) -> Result<LimitPass> {
     let (tree, perm) = tree_of(d)?;
     let n = perm.len();
-    let h_t: Vec<f64> = perm.iter().map(|&p| h[p]).collect();
-    let bins_t: Vec<u8> = perm.iter().map(|&p| bins[p]).collect();
-    let owned_t: Vec<bool> = perm.iter().map(|&p| d.owned[p]).collect();
+    let (h_t, bins_t, owned_t) = (take(h, &perm), take(bins, &perm), take(d.owned, &perm));
+    let hot_t = hot.map(|h| take(h, &perm));
     let need: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
-    let hot_t: Option<Vec<bool>> = hot.map(|h| perm.iter().map(|&p| h[p]).collect());
     let flags: Vec<AtomicBool> = match hot {
         Some(_) => (0..n).map(|_| AtomicBool::new(false)).collect(),
         None => Vec::new(),
@@ -90,28 +88,13 @@ pub fn limit_pass<const D: usize>(
         hot: hot_t.as_deref(),
         adjacent: hot.map(|_| &flags[..]),
     };
-    let support = kernel.support();
-    let deepest_t: Vec<u8> = (0..n)
-        .into_par_iter()
-        .map_init(Vec::new, |stack, i| {
-            let mut deepest = 0u8;
-            if owned_t[i] {
-                tree.for_each_pair(i, support * h_t[i], stack, |p| {
-                    limiter.visit(i, p.j, &mut deepest);
-                });
-            }
-            deepest
-        })
-        .collect();
-    let mut deepest = vec![0u8; n];
-    let mut asked = vec![0u8; n];
-    let mut adjacent = vec![false; flags.len()];
-    for (t, &p) in perm.iter().enumerate() {
-        deepest[p] = deepest_t[t];
-        asked[p] = need[t].load(Ordering::Relaxed);
-        if let Some(a) = flags.get(t) {
-            adjacent[p] = a.load(Ordering::Relaxed);
-        }
-    }
+    let deepest_t = limiter_walk(&tree, &h_t, kernel.support(), &limiter, Some(&owned_t));
+    let inverse = invert(&perm);
+    let deepest = put_back(&inverse, |t| deepest_t[t]);
+    let asked = put_back(&inverse, |t| need[t].load(Ordering::Relaxed));
+    let adjacent = match hot {
+        Some(_) => put_back(&inverse, |t| flags[t].load(Ordering::Relaxed)),
+        None => Vec::new(),
+    };
     Ok(LimitPass { deepest, need: asked, adjacent })
 }

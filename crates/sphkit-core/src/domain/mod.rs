@@ -271,7 +271,10 @@ pub fn force_pass<const D: usize>(
             alpha: &alpha_eff,
         };
         let bin_t = bins.map(|b| take(b.bins, &perm));
-        let need: Vec<AtomicU8> = (0..n).map(|_| AtomicU8::new(0)).collect();
+        let need: Vec<AtomicU8> = match bins {
+            Some(_) => (0..n).map(|_| AtomicU8::new(0)).collect(),
+            None => Vec::new(),
+        };
         let hot_t = bins.and_then(|b| b.hot).map(|h| take(h, &perm));
         let adjacent: Vec<AtomicBool> = match hot_t {
             Some(_) => (0..n).map(|_| AtomicBool::new(false)).collect(),
@@ -285,10 +288,10 @@ pub fn force_pass<const D: usize>(
             adjacent: hot_t.as_ref().map(|_| &adjacent[..]),
         });
         let evaluated = bins.map(|b| take(b.evaluated, &perm));
-        let last = bins.and_then(|b| b.last).map(|l| take(l, &perm));
-        let exchange = last.as_ref().map(|last| Exchange {
+        let last = bins.and_then(|b| b.last.map(|l| (take(l, &perm), b.now)));
+        let exchange = last.as_ref().map(|(last, now)| Exchange {
             last,
-            now: bins.map_or(0.0, |b| b.now),
+            now: *now,
             evaluated: evaluated.as_deref(),
         });
         let (out, ledger) = force_loop::<K, D>(

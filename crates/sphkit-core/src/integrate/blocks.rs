@@ -190,17 +190,7 @@ impl<const D: usize> Simulation<D> {
             hot: hot.as_deref(),
             adjacent: adjacent.as_deref(),
         };
-        // every particle walks its own support: a pair within max(h_i, h_j) is seen from one side
-        let deepest: Vec<u8> = (0..n)
-            .into_par_iter()
-            .map_init(Vec::new, |stack, i| {
-                let mut deepest = 0u8;
-                tree.for_each_pair(i, support * h[i], stack, |p| {
-                    limiter.visit(i, p.j, &mut deepest);
-                });
-                deepest
-            })
-            .collect();
+        let deepest = limiter_walk(tree, h, support, &limiter, None);
         let shared = hot.zip(adjacent).map(|(hot, adjacent)| with_adjacent(hot, &adjacent));
         self.apply_limits(&vec![true; n], bins, &deepest, &need, shared.as_deref())
     }
@@ -482,6 +472,32 @@ impl<const D: usize> Simulation<D> {
         }
         super::Diagnostics { time: self.time, mass, momentum, kinetic, internal }
     }
+}
+
+/// The limiter's own walk (a segment's start): every particle `i` (or those `walkers` marks)
+/// visits each neighbour within its own support `support * h[i]`, so a pair within
+/// `max(h_i, h_j)` is seen from at least one side; returns each walker's deepest neighbour bin
+/// (zero for the others), the requests in `limiter.need`. The serial scheduler and a decomposed
+/// run's domains share it.
+pub fn limiter_walk<const D: usize>(
+    tree: &crate::tree::KdTree<D>,
+    h: &[f64],
+    support: f64,
+    limiter: &BinLimiter<'_>,
+    walkers: Option<&[bool]>,
+) -> Vec<u8> {
+    (0..h.len())
+        .into_par_iter()
+        .map_init(Vec::new, |stack, i| {
+            let mut deepest = 0u8;
+            if walkers.map_or(true, |w| w[i]) {
+                tree.for_each_pair(i, support * h[i], stack, |p| {
+                    limiter.visit(i, p.j, &mut deepest);
+                });
+            }
+            deepest
+        })
+        .collect()
 }
 
 /// What a drift predicts besides the positions (see [`drift_predicted`]).
