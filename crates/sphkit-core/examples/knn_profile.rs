@@ -72,10 +72,20 @@ fn main() {
         )
         .unwrap();
         let t4 = Instant::now();
-        drop((mass, pos));
+        let given = sphkit_core::sph::density(
+            &pts,
+            sphkit_core::particles::Mass::Equal(1.0 / n as f64),
+            sphkit_core::sph::Smoothing::Given(&pos.h),
+            sphkit_core::KernelKind::CubicSpline,
+            None,
+        )
+        .unwrap();
+        let t5 = Instant::now();
+        drop((mass, pos, given));
         println!(
-            "  sph::density (build + h + rho + caller order) {:.3} s",
-            (t4 - t3).as_secs_f64()
+            "  sph::density (build + h + rho + caller order) {:.3} s, with h given {:.3} s",
+            (t4 - t3).as_secs_f64(),
+            (t5 - t4).as_secs_f64()
         );
     }
 }

@@ -40,6 +40,7 @@ fn gather<const D: usize>(
         &support_h,
         LEAVES_PER_TASK,
         Vec::new,
+        #[inline(always)]
         |out: &mut Vec<f64>, i, near: &[(f64, u32)]| {
             let start = out.len();
             out.resize(start + c, 0.0);
@@ -67,6 +68,7 @@ pub fn density_sum<K: Kernel, const D: usize>(
         tree,
         |i| K::SUPPORT * h[i],
         1,
+        #[inline(always)]
         |i, p, out| out[0] += mass[p.j] * K::w::<D>(p.r, h[i]),
         |_, _| {},
     )
@@ -85,6 +87,7 @@ pub fn interpolate_sum<K: Kernel, const D: usize>(
         tree,
         |i| K::SUPPORT * h[i],
         c,
+        #[inline(always)]
         |i, p, out| {
             let wv = mass[p.j] / rho[p.j] * K::w::<D>(p.r, h[i]);
             for a in 0..c {
@@ -123,6 +126,7 @@ pub fn gradient_sum<K: Kernel, const D: usize>(
         tree,
         |i| K::SUPPORT * h[i],
         width,
+        #[inline(always)]
         |i, p, out| {
             let g = grad_w::<K, D>(p, h[i]);
             let v = mass[p.j] / rho[p.j];

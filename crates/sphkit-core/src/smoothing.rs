@@ -139,7 +139,7 @@ fn check_positive_h<const D: usize>(tree: &KdTree<D>, h: &[f64]) -> Result<()> {
 ///
 /// Returns the solution at the last h evaluated, or `Err(h)` as soon as an iterate's support
 /// leaves `radius`.
-#[inline]
+#[inline(always)]
 pub fn iterate_cached<K: Kernel, const D: usize>(
     cache: &[(f64, f64)],
     radius: f64,
@@ -238,19 +238,33 @@ impl<const D: usize> Sums<D> {
 /// `rho`, `drho/dh` and the neighbour count over cached `(r_j, m_j)`, one kernel evaluation each.
 #[inline(always)]
 fn sums<K: Kernel, const D: usize>(cache: &[(f64, f64)], h: f64) -> Sums<D> {
-    let (mut w, mut dw, mut count) = (0.0, 0.0, 0u32);
+    // four partial sums, one per lane, so that the loop vectorises: the order of the terms
+    // depends only on the cache's order
+    const L: usize = 4;
     let d = D as f64;
-    for &(r, m) in cache {
+    let (mut w, mut dw, mut count) = ([0.0f64; L], [0.0f64; L], [0u32; L]);
+    let mut term = |t: usize, (r, m): (f64, f64)| {
         let q = r / h;
-        if q < K::SUPPORT {
-            let f = K::f(q, D);
-            w += m * f;
-            dw += m * (d * f + q * K::df(q, D));
-            count += 1;
+        let inside = q < K::SUPPORT;
+        let m = if inside { m } else { 0.0 };
+        let f = K::f(q, D);
+        w[t] += m * f;
+        dw[t] += m * (d * f + q * K::df(q, D));
+        count[t] += inside as u32;
+    };
+    let chunks = cache.chunks_exact(L);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for t in 0..L {
+            term(t, c[t]);
         }
     }
+    for (t, &e) in tail.iter().enumerate() {
+        term(t, e);
+    }
     let s = K::sigma(D) / h.powi(D as i32);
-    Sums { rho: s * w, drho_dh: -s / h * dw, neighbours: count }
+    let total = |v: [f64; L]| (v[0] + v[1]) + (v[2] + v[3]);
+    Sums { rho: s * total(w), drho_dh: -s / h * total(dw), neighbours: count.iter().sum() }
 }
 
 /// The h-rho iteration for every particle (tree order), from the guesses `h0` (tree order).

@@ -176,9 +176,11 @@ fn pair<K: Kernel, const D: usize>(
     r: f64,
     out: &mut ForceOut<D>,
 ) -> (f64, f64) {
-    // F = dW/dr, zero outside each particle's own support
-    let fi = if r < K::SUPPORT * a.h { K::dw::<D>(r, a.h) } else { 0.0 };
-    let fj = if r < K::SUPPORT * b.h { K::dw::<D>(r, b.h) } else { 0.0 };
+    // F = dW/dr, zero outside each particle's own support (computed, then chosen: a branch
+    // here is mispredicted wherever h varies)
+    let (fi, fj) = (K::dw::<D>(r, a.h), K::dw::<D>(r, b.h));
+    let fi = if r < K::SUPPORT * a.h { fi } else { 0.0 };
+    let fj = if r < K::SUPPORT * b.h { fj } else { 0.0 };
     let rinv = 1.0 / r;
     let mut w = 0.0;
     for k in 0..D {
@@ -268,7 +270,7 @@ pub fn force_loop<K: Kernel, const D: usize>(
                     let x = &pts[i];
                     let hi = K::SUPPORT * h[i];
                     o.v_sig = input.sound[i];
-                    let mut visit = |j: usize, r2: f64| {
+                    let mut visit = pair_fn(#[inline(always)] |j: usize, r2: f64| {
                         let dx = metric.separation(x, &pts[j]);
                         let r = r2.sqrt();
                         let s_ij = smoothed.map(|s| (s[i], s[j]));
@@ -287,13 +289,13 @@ pub fn force_loop<K: Kernel, const D: usize>(
                                 ledger.push(Entry { j: j as u32, i: i as u32, de });
                             }
                         }
-                    };
-                    let inside = |j: usize, r2: f64| {
+                    });
+                    let inside = pair_test(#[inline(always)] |j: usize, r2: f64| {
                         let hij = hi.max(K::SUPPORT * h[j]);
                         r2 < hij * hij && j != i && r2 > 0.0
-                    };
+                    });
                     match order {
-                        None => tree.near_pairs(metric, x, hi, node_reach, near, |j, r2| {
+                        None => tree.near_pairs(metric, x, hi, node_reach, near, #[inline(always)] |j, r2| {
                             if inside(j, r2) {
                                 visit(j, r2);
                             }
@@ -320,4 +322,17 @@ pub fn force_loop<K: Kernel, const D: usize>(
         ).collect::<Vec<Ledger>>()
     });
     (out, ledger)
+}
+
+/// A pair visit, as a closure that its attribute can inline into the caller (attributes on
+/// closures are allowed only in argument position).
+#[inline(always)]
+fn pair_fn<F: FnMut(usize, f64)>(f: F) -> F {
+    f
+}
+
+/// A pair test, likewise.
+#[inline(always)]
+fn pair_test<F: Fn(usize, f64) -> bool>(f: F) -> F {
+    f
 }

@@ -8,11 +8,14 @@ use super::{HydroOptions, Switch};
 /// with `v_sig = (c_i + c_j)/2 - beta w`   (Monaghan 1997, eq. 4.7; P12 eqs. 101-103).
 #[inline(always)]
 pub fn viscous_pi(alpha: f64, beta: f64, c_i: f64, c_j: f64, w: f64, rho_bar: f64) -> f64 {
-    if w >= 0.0 {
-        return 0.0;
-    }
     let v_sig = 0.5 * (c_i + c_j) - beta * w;
-    -alpha * v_sig * w / rho_bar
+    let pi = -alpha * v_sig * w / rho_bar;
+    // approaching pairs only (a choice, not a branch: the sign of w is hard to predict)
+    if w < 0.0 {
+        pi
+    } else {
+        0.0
+    }
 }
 
 // v_sig^u = sqrt(|P_i - P_j| / rho_bar) (Price 2008, eq. 32), + |v_ij . rhat| with

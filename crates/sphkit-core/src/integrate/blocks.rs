@@ -553,8 +553,13 @@ pub fn drift_predicted<const D: usize>(
         *u = (*u + dt * du).max(0.0);
     });
     // rho(t + dt) = rho exp(-div v dt), h(t + dt) = h exp(div v dt / d)   (SWIFT, hydro_predict_extra)
-    p.rho.par_iter_mut().zip(div_v.par_iter()).for_each(|(r, dv)| *r *= (-dv * dt).exp());
-    p.h.par_iter_mut().zip(div_v.par_iter()).for_each(|(h, dv)| *h *= (dv * dt / d).exp());
+    // (exp(0) = 1: a particle with div v = 0, most of a medium at rest, keeps its bits)
+    p.rho.par_iter_mut().zip(p.h.par_iter_mut()).zip(div_v.par_iter()).for_each(|((r, h), &dv)| {
+        if dv != 0.0 {
+            *r *= (-dv * dt).exp();
+            *h *= (dv * dt / d).exp();
+        }
+    });
 }
 
 #[cfg(test)]

@@ -24,26 +24,27 @@ impl Kernel for CubicSpline {
     // f(q) = 1 - 6 q^2 + 6 q^3 (q < 1/2); 2 (1 - q)^3 (1/2 <= q < 1)   (lecture notes)
     #[inline(always)]
     fn f(q: f64, _dim: usize) -> f64 {
+        // both pieces, then a choice (no branch, so that loops over q vectorise)
+        let inner = 1.0 - 6.0 * q * q + 6.0 * q * q * q;
+        let t = (1.0 - q).max(0.0);
+        let outer = 2.0 * t * t * t;
         if q < 0.5 {
-            1.0 - 6.0 * q * q + 6.0 * q * q * q
-        } else if q < 1.0 {
-            let t = 1.0 - q;
-            2.0 * t * t * t
+            inner
         } else {
-            0.0
+            outer
         }
     }
 
     // f'(q) = 6 (3 q^2 - 2 q) (q < 1/2); -6 (1 - q)^2 (1/2 <= q < 1)   (lecture notes)
     #[inline(always)]
     fn df(q: f64, _dim: usize) -> f64 {
+        let inner = 6.0 * q * (3.0 * q - 2.0);
+        let t = (1.0 - q).max(0.0);
+        let outer = -6.0 * t * t;
         if q < 0.5 {
-            6.0 * q * (3.0 * q - 2.0)
-        } else if q < 1.0 {
-            let t = 1.0 - q;
-            -6.0 * t * t
+            inner
         } else {
-            0.0
+            outer
         }
     }
 }
