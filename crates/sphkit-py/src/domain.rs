@@ -23,7 +23,9 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(domain_timesteps, m)?)?;
     m.add_function(wrap_pyfunction!(domain_limit, m)?)?;
     m.add_function(wrap_pyfunction!(domain_kick_each, m)?)?;
-    m.add_function(wrap_pyfunction!(domain_drift_blocks, m)?)
+    m.add_function(wrap_pyfunction!(domain_drift_blocks, m)?)?;
+    m.add_function(wrap_pyfunction!(domain_involved, m)?)?;
+    m.add_function(wrap_pyfunction!(domain_eos, m)?)
 }
 
 /// The array `name` of `d` (float64, contiguous).
@@ -334,3 +336,57 @@ fn domain_drift_blocks<'py>(
     r.set_item("h", h.into_pyarray(py))?;
     Ok(r)
 }
+
+/// The domain indices (ascending) of the particles a pass over the `computed` ones can touch:
+/// within `gather[i]` of a computed particle i, or (with `scatter`) with a computed particle
+/// within `scatter[j]` of particle j (see `sphkit_core::domain::select`).
+#[pyfunction]
+#[pyo3(signature = (dim, pos, computed, gather, scatter=None, boxsize=None))]
+fn domain_involved<'py>(
+    py: Python<'py>,
+    dim: usize,
+    pos: PyReadonlyArray1<'py, f64>,
+    computed: PyReadonlyArray1<'py, bool>,
+    gather: PyReadonlyArray1<'py, f64>,
+    scatter: Option<PyReadonlyArray1<'py, f64>>,
+    boxsize: Option<Vec<f64>>,
+) -> PyResult<Bound<'py, numpy::PyArray1<u32>>> {
+    let (pos, computed) = (slice(&pos, "pos")?, slice(&computed, "computed")?);
+    let gather = slice(&gather, "gather")?;
+    let scatter = scatter.as_ref().map(|s| slice(s, "scatter")).transpose()?;
+    let out = run(py, || {
+        with_dim!(dim, D => domain::select::involved::<D>(
+            as_points::<D>(pos)?, computed, gather, scatter, boxsize_array(&boxsize)?
+        ))
+    })?;
+    Ok(out.into_pyarray(py))
+}
+
+/// `(pressure, sound)` of particles from `rho`, `u` and (pressure-energy SPH) the smoothed
+/// `energy` and `correction`.
+#[pyfunction]
+#[pyo3(signature = (opts, fields))]
+fn domain_eos<'py>(
+    py: Python<'py>,
+    opts: Option<&Bound<'py, PyDict>>,
+    fields: &Bound<'py, PyDict>,
+) -> PyResult<Pair<'py>> {
+    let o = options(opts)?;
+    arrays!(fields; rho: f64, u: f64, energy: f64, correction: f64);
+    let n = rho.len();
+    for (name, len) in [("u", u.len()), ("energy", energy.len()), ("correction", correction.len())]
+    {
+        if len != n {
+            return Err(PyValueError::new_err(format!("domain: {name} has {len} entries for {n}")));
+        }
+    }
+    let smoothed: Vec<Smoothed> = energy
+        .iter()
+        .zip(correction)
+        .map(|(&e, &c)| Smoothed { energy: e, correction: c })
+        .collect();
+    let (p, c) = run(py, || Ok(domain::eos(&o, rho, u, &smoothed)))?;
+    Ok((p.into_pyarray(py), c.into_pyarray(py)))
+}
+
+type Pair<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>);

@@ -404,7 +404,8 @@ class BlockSteps:
         total-energy kicks, the exchange; returns their deepest neighbour bins and every owned
         particle's requested bin."""
         f, seg = self.f, self._segment
-        since = seg.step_length(f)
+        since = np.zeros(len(f["mass"]))  # (the viscosity switch reads the computed ones')
+        since[active] = seg.step_length(f, active)
         blocks = {"bin": f["bin"], "evaluated": active}
         if self.scheme["total_energy"]:
             blocks["last"] = seg.time_of(f["ti_begin"])
@@ -416,12 +417,13 @@ class BlockSteps:
             f["vel_pred"], f["u_pred"], since, computed=active, blocks=blocks, now=now
         )
 
-    def _book_exchange(self, out, halo, computed, n_own) -> None:
+    def _book_exchange(self, out, halo, part, n_own) -> None:
         """The exchange's energies: each computed particle's own, then those given to the
-        sleeping ones, here and on other ranks, added in the order of (receiver id, giver id)."""
+        sleeping ones, here and on other ranks, added in the order of (receiver id, giver id)
+        (``part``: the force pass's particles, an :class:`.involved.Involved`)."""
         f = self.f
-        f["u"][computed] += out["exchange"][:n_own][computed]
-        j, giver, de = out["ledger_j"].astype(np.int64), out["ledger_i"], out["ledger_de"]
+        f["u"][part.computed] += part.of_computed(out["exchange"])
+        j, giver, de = part.domain_index(out["ledger_j"]), out["ledger_i"], out["ledger_de"]
         home = j < n_own
         away = ~home
         payload = {
@@ -444,8 +446,8 @@ class BlockSteps:
         f = self.f
         m, vp = f["mass"], f["vel_pred"]
         if self.scheme["total_energy"]:
-            v2 = (vp**2).sum(axis=1)
-            internal = m * (f["u"] + 0.5 * ((f["vel"] ** 2).sum(axis=1) - v2))
+            v2 = np.einsum("ij,ij->i", vp, vp)
+            internal = m * (f["u"] + 0.5 * (np.einsum("ij,ij->i", f["vel"], f["vel"]) - v2))
         else:
             internal = m * f["u_pred"]
         return self._diagnostics(vel=vp, internal=internal)

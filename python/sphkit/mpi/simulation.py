@@ -30,6 +30,7 @@ from ..sim.simulation import (
 )
 from . import decompose, exchange
 from .blocks import BLOCK_FIELDS, BlockSteps, Segment, time_bins
+from .involved import Involved
 from .reduce import exact_sum
 
 #: Halo reach of the density loop, in units of the largest support of a rank's particles
@@ -378,6 +379,11 @@ class Simulation(BlockSteps):
         h = self.f["h"]
         return DENSITY_MARGIN * (float(h.max()) if len(h) else 0.0)
 
+    @property
+    def _support(self) -> float:
+        """The kernel's support in units of h (3 for the Gaussian, else 1)."""
+        return float(_core.kernel_info(self.kernel, self.dim)[0])
+
     def _all_or(self, computed) -> np.ndarray:
         """``computed``, or every owned particle where it is None."""
         return np.ones(len(self.f["mass"]), dtype=bool) if computed is None else computed
@@ -395,35 +401,45 @@ class Simulation(BlockSteps):
         computed = self._all_or(computed)
         where = f["pos"][computed]
         h_computed = f["h"][computed]
-        f_pred = dict(f, vel=vel, u=u)
+        mine = dict(f, vel=vel, u=u, since=np.broadcast_to(since, (n_own,)))
+        names = ("pos", "mass", "id", "vel", "u")
         margin = DENSITY_MARGIN * (float(h_computed.max()) if len(h_computed) else 0.0)
+        # each computed particle's reach: the loop searches 1.06 supports from its last h
+        reach_own = DENSITY_MARGIN * self._support * f["h"]
         while True:
             boxes, reach = self._boxes(margin, where)
-            names = ("pos", "mass", "id", "vel", "u")
             with self._clock("exchange"):
                 halo = exchange.halo(
-                    comm, {k: f_pred[k] for k in names}, boxes, reach, boxsize=self.boxsize
+                    comm, {k: mine[k] for k in names}, boxes, reach, boxsize=self.boxsize
                 )
             self.halo_density += len(halo["mass"])
-            local = self._local_from(f_pred, halo, names)
-            zero = np.zeros(len(halo["mass"]))
-            local["h"] = np.concatenate([f["h"], np.ones(len(halo["mass"]))])
-            local["alpha"] = np.concatenate([f["alpha"], zero])
-            local["div_v"] = np.concatenate([f["div_v"], zero])
-            local["since"] = np.concatenate([np.broadcast_to(since, (n_own,)), zero])
-            local["owned"] = np.concatenate([computed, np.zeros(len(zero), dtype=bool)])
+            n_halo = len(halo["mass"])
+            zero = np.zeros(n_halo)
+            halo.update(h=np.ones(n_halo), alpha=zero, div_v=zero, since=zero)
+            part = Involved.select(
+                self.dim,
+                f["pos"],
+                halo["pos"],
+                computed,
+                np.concatenate([reach_own, zero]),
+                boxsize=self.boxsize,
+            )
+            local = part.local(mine, halo, names + ("h", "alpha", "div_v", "since"))
             with self._clock("density"):
                 d = _core.domain_density(self.dim, self.kernel, self._opts, self.boxsize, local)
-            done = d["searched"][:n_own][computed]
+            done = part.of_computed(d["searched"])
             searched = float(done.max()) if len(done) else 0.0
-            short = comm.allreduce(searched > margin, op=MPI.LOR)
+            short_here = bool((done > reach_own[computed]).any())
+            short = comm.allreduce(searched > margin or short_here, op=MPI.LOR)
             if not short:
                 break
             margin = max(margin, DENSITY_MARGIN * searched)
             margin = comm.allreduce(margin, op=MPI.MAX)
+            reach_own = reach_own.copy()
+            reach_own[computed] = np.maximum(reach_own[computed], DENSITY_MARGIN * done)
         for k in ("h", "rho", "omega", "div_v", "curl_v", "neighbours", "energy", "correction"):
-            f[k] = _computed(f[k], d[k][:n_own], computed)
-        f["alpha"] = _computed(f["alpha"], d["alpha"][:n_own], computed)
+            f[k] = part.merged(f[k], d[k])
+        f["alpha"] = part.merged(f["alpha"], d["alpha"])
         return self._forces(vel, u, computed, blocks, now)
 
     def _forces(self, vel, u, computed=None, blocks=None, now=None):
@@ -448,28 +464,37 @@ class Simulation(BlockSteps):
                 comm, sent, boxes, reach, own_reach=f_pred["h"], boxsize=self.boxsize
             )
         self.halo_copies += len(halo["mass"])
-        local = self._local_from(sent, halo, names)
-        local["owned"] = np.concatenate([computed, np.zeros(len(halo["mass"]), dtype=bool)])
+        # pairs with r < max(H_i, H_j), H the supports
+        supports = self._support * np.concatenate([f["h"], halo["h"]])
+        part = Involved.select(
+            self.dim, f["pos"], halo["pos"], computed, supports, supports, self.boxsize
+        )
+        local = part.local(sent, halo, names)
         with self._clock("force"):
             out = _core.domain_forces(
                 self.dim, self.kernel, self._opts, self.boxsize, local, now=now
             )
-        acc = out["acc"][: n_own * self.dim].reshape(n_own, self.dim)
-        f["acc"] = _computed(f["acc"], acc, computed)
+        f["acc"] = part.merged(f["acc"], out["acc"].reshape(-1, self.dim))
         for k in ("dudt", "dedt", "v_sig", "dalpha"):
-            f[k] = _computed(f[k], out[k][:n_own], computed)
+            f[k] = part.merged(f[k], out[k])
         # every particle's pressure and sound speed, from its (predicted) rho and u
-        for k in ("pressure", "sound"):
-            f[k] = out[k][:n_own].copy()
+        if part.sel is None:
+            for k in ("pressure", "sound"):
+                f[k] = out[k][:n_own].copy()
+        else:
+            eos = {"rho": f["rho"], "u": np.ascontiguousarray(u)}
+            eos.update(energy=f["energy"], correction=f["correction"])
+            f["pressure"], f["sound"] = _core.domain_eos(self._opts, eos)
         if blocks is None:
             return None
         if self.scheme["total_energy"]:
-            self._book_exchange(out, halo, computed, n_own)
-        need = self._requests_home(out["need"], halo, n_own)
+            self._book_exchange(out, halo, part, n_own)
+        need = self._requests_home(part.domain(out["need"]), halo, n_own)
         shared = None
         if "hot" in blocks:  # the hot bin's particles and their neighbours
-            shared = blocks["hot"] | self._flags_home(out["adjacent"], halo, n_own)
-        return out["deepest"][:n_own].astype(np.int64), need, shared
+            adjacent = part.domain(out["adjacent"])
+            shared = blocks["hot"] | self._flags_home(adjacent, halo, n_own)
+        return part.domain(out["deepest"])[:n_own].astype(np.int64), need, shared
 
     def _local_from(self, fields, halo, names) -> dict:
         out = {}
@@ -652,11 +677,12 @@ class Simulation(BlockSteps):
         m = f["mass"]
         vel = f["vel"] if vel is None else vel
         internal = m * f["u"] if internal is None else internal
+        # (einsum: sums over a particle's few components are slow as numpy reductions)
         local = np.concatenate(
             [
                 [m.sum()],
-                (m[:, None] * vel).sum(axis=0),
-                [0.5 * (m * (vel**2).sum(axis=1)).sum(), internal.sum()],
+                m @ vel,
+                [0.5 * (m @ np.einsum("ij,ij->i", vel, vel)), internal.sum()],
             ]
         )
         total = self.comm.allreduce(local, op=MPI.SUM)
@@ -687,15 +713,6 @@ class Simulation(BlockSteps):
         out["pos"] = out["pos"] + self.origin
         out["P"], out["cs"] = out.pop("pressure"), out.pop("sound")
         return out
-
-
-def _computed(old: np.ndarray, new: np.ndarray, computed: np.ndarray) -> np.ndarray:
-    """``old`` with the entries ``computed`` taken from ``new``."""
-    if computed.all():
-        return new.copy()
-    out = old.copy()
-    out[computed] = new[computed]
-    return out
 
 
 def cost_histogram(comm, bins, cost) -> np.ndarray:

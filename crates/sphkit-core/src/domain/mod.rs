@@ -11,6 +11,7 @@
 //! [`blocks`] (the drift of the predictions, kicks of chosen particles, the limiter's walk).
 
 pub mod blocks;
+pub mod select;
 
 use crate::error::{Result, SphError};
 use crate::hydro::density::{density_loop, DensityOut};
@@ -335,6 +336,20 @@ pub fn force_pass<const D: usize>(
         ledger,
         adjacent: if adjacent.is_empty() { adjacent } else { put_back(&perm, |t| adjacent[t]) },
     })
+}
+
+/// Pressures and sound speeds from the densities and energies (the force pass's, for the
+/// particles it is not given).
+pub fn eos(
+    opts: &HydroOptions,
+    rho: &[f64],
+    u: &[f64],
+    smoothed: &[Smoothed],
+) -> (Vec<f64>, Vec<f64>) {
+    let n = rho.len();
+    let (mut pressure, mut sound) = (vec![0.0; n], vec![0.0; n]);
+    derived::pressures(opts, rho, u, smoothed, &mut pressure, &mut sound);
+    (pressure, sound)
 }
 
 /// Half a kick (the serial leapfrog's `kick`): `v += dt a`, `u += dt du/dt` (or with
