@@ -45,7 +45,7 @@ def box_gap2(pos: np.ndarray, lo: np.ndarray, hi: np.ndarray, boxsize) -> np.nda
     if boxsize is not None:
         length = np.asarray(boxsize)
         g = np.minimum(g, np.minimum(gap(pos + length), gap(pos - length)))
-    return (g * g).sum(axis=1)
+    return np.einsum("ij,ij->i", g, g)  # (faster than numpy's sum over the short rows)
 
 
 def box_box_gap2(a, b, boxsize) -> float:

@@ -677,12 +677,14 @@ class Simulation(BlockSteps):
         m = f["mass"]
         vel = f["vel"] if vel is None else vel
         internal = m * f["u"] if internal is None else internal
-        # (einsum: sums over a particle's few components are slow as numpy reductions)
+        # (einsum: numpy's reductions over a particle's few components are slow, and matmul
+        # would start BLAS threads that compete with the other ranks for the cores)
+        v2 = np.einsum("ij,ij->i", vel, vel)
         local = np.concatenate(
             [
                 [m.sum()],
-                m @ vel,
-                [0.5 * (m @ np.einsum("ij,ij->i", vel, vel)), internal.sum()],
+                np.einsum("i,ij->j", m, vel),
+                [0.5 * np.einsum("i,i->", m, v2), internal.sum()],
             ]
         )
         total = self.comm.allreduce(local, op=MPI.SUM)
