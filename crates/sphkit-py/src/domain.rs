@@ -25,6 +25,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(domain_kick_each, m)?)?;
     m.add_function(wrap_pyfunction!(domain_drift_blocks, m)?)?;
     m.add_function(wrap_pyfunction!(domain_involved, m)?)?;
+    m.add_function(wrap_pyfunction!(domain_bounds, m)?)?;
+    m.add_function(wrap_pyfunction!(domain_near_box, m)?)?;
     m.add_function(wrap_pyfunction!(domain_eos, m)?)
 }
 
@@ -390,3 +392,48 @@ fn domain_eos<'py>(
 }
 
 type Pair<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray1<f64>>);
+
+/// The bounding box `(lo, hi)` of the points `pos` (flat), or None for none.
+#[pyfunction]
+fn domain_bounds(
+    py: Python<'_>,
+    dim: usize,
+    pos: PyReadonlyArray1<'_, f64>,
+) -> PyResult<Option<(Vec<f64>, Vec<f64>)>> {
+    let pos = slice(&pos, "pos")?;
+    run(py, || {
+        with_dim!(dim, D => Ok(domain::select::bounds::<D>(as_points::<D>(pos)?)
+            .map(|(lo, hi)| (lo.to_vec(), hi.to_vec()))))
+    })
+}
+
+/// The indices of the points within `reach` (or their own `own_reach`, where longer) of the
+/// box `[lo, hi]`, nearest images where periodic.
+#[pyfunction]
+#[pyo3(signature = (dim, pos, lo, hi, reach, own_reach=None, boxsize=None))]
+#[allow(clippy::too_many_arguments)]
+fn domain_near_box<'py>(
+    py: Python<'py>,
+    dim: usize,
+    pos: PyReadonlyArray1<'py, f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    reach: f64,
+    own_reach: Option<PyReadonlyArray1<'py, f64>>,
+    boxsize: Option<Vec<f64>>,
+) -> PyResult<Bound<'py, numpy::PyArray1<u32>>> {
+    let pos = slice(&pos, "pos")?;
+    let own = own_reach.as_ref().map(|o| slice(o, "own_reach")).transpose()?;
+    let out = run(py, || {
+        with_dim!(dim, D => {
+            let corner = |v: &[f64], name: &str| -> sphkit_core::Result<[f64; D]> {
+                v.try_into().map_err(|_| {
+                    sphkit_core::SphError::invalid(name, format!("must have {D} entries"))
+                })
+            };
+            let (lo, hi) = (corner(&lo, "lo")?, corner(&hi, "hi")?);
+            domain::select::near_box::<D>(as_points::<D>(pos)?, lo, hi, reach, own, boxsize_array(&boxsize)?)
+        })
+    })?;
+    Ok(out.into_pyarray(py))
+}

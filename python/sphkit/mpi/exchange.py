@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _core
+
 
 def subset(fields: dict, index) -> dict:
     """The particles ``index`` of every field."""
@@ -35,19 +37,6 @@ def migrate(comm, fields: dict, dest: np.ndarray) -> dict:
     return alltoall(comm, out, fields)
 
 
-def box_gap2(pos: np.ndarray, lo: np.ndarray, hi: np.ndarray, boxsize) -> np.ndarray:
-    """Squared distance of each point from the box ``[lo, hi]`` (periodic: the nearest image)."""
-
-    def gap(x):
-        return np.maximum(np.maximum(lo - x, x - hi), 0.0)
-
-    g = gap(pos)
-    if boxsize is not None:
-        length = np.asarray(boxsize)
-        g = np.minimum(g, np.minimum(gap(pos + length), gap(pos - length)))
-    return np.einsum("ij,ij->i", g, g)  # (faster than numpy's sum over the short rows)
-
-
 def box_box_gap2(a, b, boxsize) -> float:
     """Squared distance between the boxes ``a`` and ``b`` (periodic: nearest images)."""
     (alo, ahi), (blo, bhi) = a, b
@@ -69,22 +58,33 @@ def halo(comm, fields: dict, boxes: list, reach: np.ndarray, own_reach=None, box
         return empty
     out = []
     pos = fields["pos"]
+    dim = pos.shape[1]
+    flat = np.ascontiguousarray(pos, dtype=np.float64).ravel()
     # the box of what this rank sends (its boxes[rank] may hold only the particles it
     # computes now)
-    mine = (pos.min(axis=0), pos.max(axis=0)) if len(pos) else None
+    bounds = _core.domain_bounds(dim, flat)
+    mine = None if bounds is None else (np.array(bounds[0]), np.array(bounds[1]))
     own_max = float(own_reach.max()) if own_reach is not None and len(own_reach) else 0.0
+    if own_reach is not None:
+        own_reach = np.ascontiguousarray(own_reach, dtype=np.float64)
     for r in range(comm.size):
         lo, hi = boxes[r]
-        if r == comm.rank or not np.all(lo <= hi) or len(pos) == 0:
+        if r == comm.rank or not np.all(lo <= hi) or mine is None:
             out.append(empty)
             continue
         far = max(reach[r], own_max)
         if box_box_gap2(mine, boxes[r], boxsize) >= far * far:
             out.append(empty)
             continue
-        limit = np.full(len(pos), reach[r])
-        if own_reach is not None:
-            limit = np.maximum(limit, own_reach)
-        near = box_gap2(pos, lo, hi, boxsize) < limit * limit
-        out.append(subset(fields, np.flatnonzero(near)))
+        # (in the core: numpy's passes over the (n, dim) rows cost more than the exchange)
+        near = _core.domain_near_box(
+            dim,
+            flat,
+            list(map(float, lo)),
+            list(map(float, hi)),
+            float(reach[r]),
+            own_reach,
+            boxsize,
+        )
+        out.append(subset(fields, near))
     return alltoall(comm, out, fields)

@@ -409,6 +409,57 @@ pub fn involved<const D: usize>(
     Ok((0..n).filter(|&j| computed[j] || keep_cell[cell[j]]).map(|j| j as u32).collect())
 }
 
+/// The bounding box `(lo, hi)` of points (None for none).
+pub fn bounds<const D: usize>(pos: &[[f64; D]]) -> Option<([f64; D], [f64; D])> {
+    let first = pos.first()?;
+    let (mut lo, mut hi) = (*first, *first);
+    for x in pos {
+        for a in 0..D {
+            lo[a] = lo[a].min(x[a]);
+            hi[a] = hi[a].max(x[a]);
+        }
+    }
+    Some((lo, hi))
+}
+
+/// The indices (ascending) of the points within `reach`, or within their own `own_reach[i]`
+/// where that is longer, of the box `[lo, hi]` (the nearest images where periodic): the halo
+/// a rank sends to one whose computed particles lie in that box.
+pub fn near_box<const D: usize>(
+    pos: &[[f64; D]],
+    lo: [f64; D],
+    hi: [f64; D],
+    reach: f64,
+    own_reach: Option<&[f64]>,
+    boxsize: Option<[f64; D]>,
+) -> Result<Vec<u32>> {
+    if let Some(r) = own_reach {
+        if r.len() != pos.len() {
+            let reason = format!("has {} entries for {} particles", r.len(), pos.len());
+            return Err(SphError::invalid("own_reach", reason));
+        }
+    }
+    let gap = |a: usize, x: f64| (lo[a] - x).max(x - hi[a]).max(0.0);
+    let gap2 = |x: &[f64; D]| -> f64 {
+        (0..D)
+            .map(|a| {
+                let mut g = gap(a, x[a]);
+                if let Some(l) = boxsize {
+                    g = g.min(gap(a, x[a] + l[a])).min(gap(a, x[a] - l[a]));
+                }
+                g * g
+            })
+            .sum()
+    };
+    Ok((0..pos.len())
+        .filter(|&i| {
+            let r = own_reach.map_or(reach, |o| reach.max(o[i]));
+            gap2(&pos[i]) < r * r
+        })
+        .map(|i| i as u32)
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -477,6 +528,41 @@ mod tests {
         superset_of_the_reached::<1>(1.0 / 3000.0);
         superset_of_the_reached::<2>(1.0 / 3000f64.sqrt());
         superset_of_the_reached::<3>(0.02);
+    }
+
+    #[test]
+    fn near_box_is_the_points_within_reach_of_the_box() {
+        let pos: Vec<[f64; 3]> = points(2000, 3);
+        let (lo, hi) = ([0.1, 0.2, 0.3], [0.3, 0.25, 0.9]);
+        let own: Vec<f64> = (0..pos.len()).map(|i| if i % 7 == 0 { 0.3 } else { 0.0 }).collect();
+        for boxsize in [None, Some([1.0; 3])] {
+            let got = near_box(&pos, lo, hi, 0.05, Some(&own), boxsize).unwrap();
+            // brute force over the images of each point
+            let images: &[f64] = if boxsize.is_some() { &[-1.0, 0.0, 1.0] } else { &[0.0] };
+            let want: Vec<u32> = (0..pos.len())
+                .filter(|&i| {
+                    let d2 = (0..3)
+                        .map(|a| {
+                            let g = images
+                                .iter()
+                                .map(|s| {
+                                    let x = pos[i][a] + s;
+                                    (lo[a] - x).max(x - hi[a]).max(0.0)
+                                })
+                                .fold(f64::INFINITY, f64::min);
+                            g * g
+                        })
+                        .sum::<f64>();
+                    d2 < 0.05f64.max(own[i]).powi(2)
+                })
+                .map(|i| i as u32)
+                .collect();
+            assert_eq!(got, want);
+            assert!(!got.is_empty() && got.len() < pos.len());
+        }
+        let (lo, hi) = bounds(&pos).unwrap();
+        assert!(pos.iter().all(|x| (0..3).all(|a| lo[a] <= x[a] && x[a] <= hi[a])));
+        assert!(bounds::<3>(&[]).is_none());
     }
 
     #[test]
