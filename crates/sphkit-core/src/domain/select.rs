@@ -4,11 +4,15 @@
 //! over each particle's own neighbours, so handing them a superset of the particles within
 //! reach of the computed ones gives the same bits as handing them everything.
 //!
-//! A uniform grid of cells at least as wide as the typical reach: particle j is kept where its
-//! cell lies within `gather[i]` (in whole cells) of the cell of a computed particle i, or
-//! where a computed particle's cell lies within `scatter` of j's cell (`scatter` the largest
-//! reach of the particles in j's cell). Cells are compared by index, which over-counts the
-//! reach by at most one cell, never under-counts it.
+//! A uniform grid of cells half as wide as the median reach of the computed particles:
+//! particle j is kept where its cell comes within `gather[i]` of a computed particle i, or
+//! where a computed particle's cell comes within `scatter` of j's cell (`scatter` the longest
+//! reach of the particles in j's cell). Distances are to whole cells, so a cell is kept if
+//! any point of it is in reach: the test can keep too much, never too little. Reaches of a
+//! few cells are tested cell by cell; longer ones over the box of cells around them (a
+//! difference array for the gather, a summed-area table for the scatter).
+//!
+//! [`near_box`] is the halo's test: the points within reach of another rank's box.
 
 use crate::error::{Result, SphError};
 
