@@ -18,6 +18,7 @@ from mpi4py import MPI
 
 from .. import _core
 from . import exchange
+from .involved import Involved
 
 #: Ticks of a segment (the serial ``TICKS``): bins 0 ..= ``MAX_DEPTH``.
 MAX_DEPTH = 40
@@ -197,8 +198,7 @@ class BlockSteps:
         with self._clock("exchange"):
             halo = exchange.halo(comm, sent, boxes, reaches, boxsize=self.boxsize)
         names = ("pos", "mass", "id", "h", "bin") + (() if hot is None else ("hot",))
-        local = self._local_from(sent, halo, names)
-        local["owned"] = np.arange(len(local["mass"])) < n_own
+        local = Involved.everything(n_own, len(halo["mass"])).local(sent, halo, names)
         deepest, need, adjacent = _core.domain_limit(self.dim, self.kernel, self.boxsize, local)
         need = self._requests_home(need, halo, n_own)
         shared = None if hot is None else hot | self._flags_home(adjacent, halo, n_own)

@@ -31,6 +31,11 @@ class Involved:
             self.mine = computed[self.own]
 
     @classmethod
+    def everything(cls, n_own: int, n_halo: int):
+        """The whole domain, every owned particle computed."""
+        return cls(None, n_own, n_halo, np.ones(n_own, dtype=bool))
+
+    @classmethod
     def select(cls, dim, pos, halo_pos, computed, gather, scatter=None, boxsize=None):
         """The particles within ``gather`` (per domain particle, read where computed) of a
         computed one, or with a computed one within their ``scatter``; everything where all

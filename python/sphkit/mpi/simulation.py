@@ -401,7 +401,7 @@ class Simulation(BlockSteps):
         computed = self._all_or(computed)
         where = f["pos"][computed]
         h_computed = f["h"][computed]
-        mine = dict(f, vel=vel, u=u, since=np.broadcast_to(since, (n_own,)))
+        sent = dict(f, vel=vel, u=u, since=np.broadcast_to(since, (n_own,)))
         names = ("pos", "mass", "id", "vel", "u")
         margin = DENSITY_MARGIN * (float(h_computed.max()) if len(h_computed) else 0.0)
         # each computed particle's reach: the loop searches 1.06 supports from its last h
@@ -410,7 +410,7 @@ class Simulation(BlockSteps):
             boxes, reach = self._boxes(margin, where)
             with self._clock("exchange"):
                 halo = exchange.halo(
-                    comm, {k: mine[k] for k in names}, boxes, reach, boxsize=self.boxsize
+                    comm, {k: sent[k] for k in names}, boxes, reach, boxsize=self.boxsize
                 )
             self.halo_density += len(halo["mass"])
             n_halo = len(halo["mass"])
@@ -424,7 +424,7 @@ class Simulation(BlockSteps):
                 np.concatenate([reach_own, zero]),
                 boxsize=self.boxsize,
             )
-            local = part.local(mine, halo, names + ("h", "alpha", "div_v", "since"))
+            local = part.local(sent, halo, names + ("h", "alpha", "div_v", "since"))
             with self._clock("density"):
                 d = _core.domain_density(self.dim, self.kernel, self._opts, self.boxsize, local)
             done = part.of_computed(d["searched"])
@@ -495,14 +495,6 @@ class Simulation(BlockSteps):
             adjacent = part.domain(out["adjacent"])
             shared = blocks["hot"] | self._flags_home(adjacent, halo, n_own)
         return part.domain(out["deepest"])[:n_own].astype(np.int64), need, shared
-
-    def _local_from(self, fields, halo, names) -> dict:
-        out = {}
-        for k in names:
-            v = np.concatenate([fields[k], halo[k]]) if len(halo[k]) else fields[k]
-            out[k] = np.ascontiguousarray(v).ravel()
-        out["owned"] = np.arange(len(out["mass"])) < len(fields["mass"])
-        return out
 
     def _kick_fields(self, **extra) -> dict:
         """What the core's kicks read: v, u, alpha and their rates (plus ``extra``)."""

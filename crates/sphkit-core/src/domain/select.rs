@@ -15,6 +15,7 @@
 //! [`near_box`] is the halo's test: the points within reach of another rank's box.
 
 use crate::error::{Result, SphError};
+use crate::tree::point_bounds;
 
 /// Most cells per axis, and in all.
 const MAX_PER_AXIS: usize = 1024;
@@ -41,14 +42,7 @@ impl<const D: usize> Grid<D> {
         let (lo, extent) = match boxsize {
             Some(l) => ([0.0; D], l),
             None => {
-                let mut lo = [f64::INFINITY; D];
-                let mut hi = [f64::NEG_INFINITY; D];
-                for x in pos {
-                    for a in 0..D {
-                        lo[a] = lo[a].min(x[a]);
-                        hi[a] = hi[a].max(x[a]);
-                    }
-                }
+                let (lo, hi) = point_bounds(pos.iter());
                 (lo, std::array::from_fn(|a| (hi[a] - lo[a]).max(0.0)))
             }
         };
@@ -415,15 +409,7 @@ pub fn involved<const D: usize>(
 
 /// The bounding box `(lo, hi)` of points (None for none).
 pub fn bounds<const D: usize>(pos: &[[f64; D]]) -> Option<([f64; D], [f64; D])> {
-    let first = pos.first()?;
-    let (mut lo, mut hi) = (*first, *first);
-    for x in pos {
-        for a in 0..D {
-            lo[a] = lo[a].min(x[a]);
-            hi[a] = hi[a].max(x[a]);
-        }
-    }
-    Some((lo, hi))
+    (!pos.is_empty()).then(|| point_bounds(pos.iter()))
 }
 
 /// The indices (ascending) of the points within `reach`, or within their own `own_reach[i]`

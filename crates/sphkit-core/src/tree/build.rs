@@ -142,7 +142,9 @@ fn columns<const D: usize>(points: &[[f64; D]], leaves: &[Node<D>], slots: usize
 }
 
 /// Bounding box of some points (inverted, +inf..-inf, when there are none).
-fn bounds<'a, const D: usize>(pts: impl Iterator<Item = &'a [f64; D]>) -> ([f64; D], [f64; D]) {
+pub(crate) fn bounds<'a, const D: usize>(
+    pts: impl Iterator<Item = &'a [f64; D]>,
+) -> ([f64; D], [f64; D]) {
     let mut bounds = ([f64::INFINITY; D], [f64::NEG_INFINITY; D]);
     for p in pts {
         extend(&mut bounds, p);

@@ -15,6 +15,7 @@
 
 mod ball;
 mod build;
+pub(crate) use build::bounds as point_bounds;
 mod group;
 mod knn;
 mod knn_group;
