@@ -89,33 +89,36 @@ def test_glass_bad_input(kwargs, error, match):
         ics.glass(**kwargs)
 
 
-#: Uneven glass, 32^2, target 1 + 0.5 sin(2 pi x): SPH density (h-rho, eta = 2.4) against the
-#: target (measured 1.7e-2 rms, most of it the kernel's smoothing of the sine), and the scatter
-#: about its mean in bins of x (measured 4.3e-3: the settled equilibrium's own scatter, 3e-3 for
-#: a uniform glass with the cubic spline, plus the bias's change across a bin)
-UNEVEN_RMS_TOL, UNEVEN_NOISE_TOL = 0.025, 6e-3
+#: Uneven glasses towards 1 + 0.5 sin(2 pi x): the SPH density (h-rho, eta = 2.4) against the
+#: target, about its mean (the relaxation makes rho / rho_t uniform; its mean is the SPH sum's
+#: small offset, as for the uniform glass), held to the uniform glass's bar of 1e-3 rms and
+#: 5e-3 at worst. Measured: 32^2 rms 3.2e-4, worst 1.3e-3; 16^3 5.7e-4, 4.1e-3; 1D 256 (the
+#: stretched lattice) 1.6e-4, 5.1e-4. The uniform glass is 0.39 off (rms).
+UNEVEN_CASES = [(32, 2, 1e-3, 5e-3), (16, 3, 1e-3, 5e-3), (256, 1, 1e-3, 5e-3)]
 
 
-def test_glass_follows_a_target_density():
+@pytest.mark.parametrize("n, dim, rms_tol, worst_tol", UNEVEN_CASES)
+def test_glass_follows_a_target_density(n, dim, rms_tol, worst_tol):
     def target(p):
         return 1.0 + 0.5 * np.sin(2 * np.pi * p[:, 0])
 
-    pos = ics.glass(32, 2, density=target)
-    assert pos.shape == (32**2, 2) and np.all((pos >= 0.0) & (pos < 1.0))
+    pos = ics.glass(n, dim, density=target)
+    box = [1.0] * dim
+    assert pos.shape == (n**dim, dim) and np.all((pos >= 0.0) & (pos < 1.0))
     mass = np.full(len(pos), 1.0 / len(pos))
-    h = sphkit.smoothing_length(pos, mass=mass, eta=2.4, boxsize=[1.0, 1.0])
-    rho = sphkit.density(pos, mass, h=h, boxsize=[1.0, 1.0])
+    h = sphkit.smoothing_length(pos, mass=mass, eta=2.4, boxsize=box)
+    rho = sphkit.density(pos, mass, h=h, boxsize=box)
     rel = rho / target(pos) - 1.0  # the target's mean over the box is 1, as is the mass
-    bins = np.minimum((pos[:, 0] * 16).astype(int), 15)
-    noise = rel - (np.bincount(bins, rel) / np.bincount(bins))[bins]
-    start = sphkit.density(ics.glass(32, 2), mass, k=32, boxsize=[1.0, 1.0]) / target(pos) - 1
-    rms, noise_rms = np.sqrt(np.mean(rel**2)), np.sqrt(np.mean(noise**2))
+    dev = rel - rel.mean()
+    rms, worst = np.sqrt(np.mean(dev**2)), np.abs(dev).max()
     print(
-        f"\nglass 32^2 towards 1 + 0.5 sin(2 pi x): rms {rms:.2e} (uniform start "
-        f"{np.sqrt(np.mean(start**2)):.2f}), max {np.abs(rel).max():.2e}, "
-        f"noise about bin means {noise_rms:.2e}"
+        f"\nglass {n}^{dim} towards 1 + 0.5 sin(2 pi x): rho / rho_t - 1 mean {rel.mean():.2e}, "
+        f"about it rms {rms:.2e} (tolerance {rms_tol:.0e}), worst {worst:.2e} ({worst_tol:.0e})"
     )
-    assert rms <= UNEVEN_RMS_TOL and noise_rms <= UNEVEN_NOISE_TOL
+    assert abs(rel.mean()) < 1e-2 and rms <= rms_tol and worst <= worst_tol
+
+
+def test_glass_target_density_errors():
     with pytest.raises(ValueError, match="density: must return one value per position"):
         ics.glass(8, 2, density=lambda p: np.ones(3))
     with pytest.raises(ValueError, match="density: must return finite values > 0"):

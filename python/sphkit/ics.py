@@ -27,9 +27,20 @@ ITERATIONS = {1: 200, 2: 300, 3: 150}
 #: Iterations, step and damping of the settling into force equilibrium (``kernel=`` given).
 SETTLE = {"iterations": 400, "step": 0.03, "damping": 0.95}
 
-#: Rounds of settling towards a target density (``density=`` given) and iterations per round
-#: (the target is evaluated afresh at the particles' positions before each round).
-UNEVEN = {"rounds": 10, "iterations": 40}
+#: Relaxation towards a target density (``density=`` given): rounds (times n // 64 for more
+#: than 64 per side), iterations, step and damping of each, and the background pressure,
+#: falling geometrically over the rounds (the target and its gradient are evaluated afresh
+#: where the particles are before each round); then, with ``kernel=``, rounds of settling.
+UNEVEN = {
+    "rounds": 12,
+    "iterations": 40,
+    "step": 0.15,
+    "damping": 0.9,
+    "p_start": 0.3,
+    "p_end": 0.003,
+    "settle_rounds": 4,
+    "settle_iterations": 40,
+}
 
 
 def glass(
@@ -57,15 +68,16 @@ def glass(
     (2D and 3D), 4e-4 with the quintic at eta = 3.0 in 2D.
 
     With ``density`` (a function of positions, shape (m, dim), returning the target density at
-    each, any scale): the glass then moves towards that density profile, in
-    :data:`UNEVEN` rounds of settling with each particle's isothermal sound speed squared
-    ``c2 = 1 / density(x)`` (a gas at uniform pressure has the target density), the target
-    re-evaluated at the particles' positions before each round; with ``kernel`` the settling
-    uses it, else the cubic spline at ``eta``. For ``1 + 0.5 sin(2 pi x)`` on ``glass(32, 2)``
-    the SPH density (h-rho, eta = 2.4) follows the target to 1.7e-2 rms, most of which is the
-    kernel's own smoothing of the profile; about its means in bins of x it scatters by 4.3e-3
-    (a settled uniform glass: 3e-3; see ``tests/test_glass.py``). Contrasts of a few
-    are reached this way; for larger ones start from a stretched set-up and
+    each, any scale; periodic in the box): the uniform glass relaxed towards that density
+    (`sphkit_core::glass::relax_towards`, the uniform relaxation with each particle's h and
+    excess from its target and a background pressure that falls over the :data:`UNEVEN`
+    rounds; the target and its gradient re-evaluated where the particles are before each
+    round). In 1D the lattice is mapped through the target's cumulative mass instead (exact).
+    For ``1 + 0.5 sin(2 pi x)`` the SPH density (h-rho, eta = 2.4) scatters about the target
+    by about 1e-3 rms in 2D (32^2 and 64^2) and 3D (16^3); see ``tests/test_glass.py`` for
+    the measured values. With ``kernel`` the result is then settled, in rounds, into the force
+    equilibrium of a gas at uniform pressure (isothermal sound speeds ``c2 = 1 / density``).
+    Contrasts of a few are reached this way; for larger ones start from a stretched set-up and
     :func:`settle`.
 
     Glasses larger than :data:`TILE` particles per side are tiled from the largest glass up to
@@ -117,26 +129,82 @@ def glass(
         )
         unit = ((unit[None, :, :] + offsets[:, None, :]) / copies).reshape(-1, dim)
     if density is not None:
-        return _towards(unit * boxsize, density, kernel or "cubic_spline", eta, boxsize)
+        return _towards(unit * boxsize, density, kernel, eta, boxsize)
     return unit * boxsize
 
 
-def _towards(pos: np.ndarray, density, kernel: str, eta: float, boxsize: float) -> np.ndarray:
-    """``pos`` settled towards the target ``density`` (see :func:`glass`)."""
+def _towards(
+    pos: np.ndarray, density, kernel: str | None, eta: float, boxsize: float
+) -> np.ndarray:
+    """``pos`` relaxed (then, with ``kernel``, settled) towards the target ``density`` (see
+    :func:`glass`)."""
     if not callable(density):
         raise TypeError(f"density must be a function of positions, got {type(density).__name__}")
-    for _ in range(UNEVEN["rounds"]):
-        rho = np.asarray(density(pos.copy()), dtype=np.float64)
-        if rho.shape != (len(pos),):
+    n, dim = pos.shape
+    side = round(n ** (1.0 / dim))
+    if dim == 1:
+        unit = _stretched_line(density, n, boxsize)
+    else:
+        unit = np.ascontiguousarray(pos / boxsize)
+        rounds = UNEVEN["rounds"] * max(1, side // 64)
+        ratio = UNEVEN["p_end"] / UNEVEN["p_start"]
+        for r in range(rounds):
+            rho, grad = _target(density, unit, boxsize)
+            p0 = UNEVEN["p_start"] * ratio ** (r / max(rounds - 1, 1))
+            unit, _ = _core.relax_glass(
+                unit, [1.0] * dim, "cubic_spline", 2.4, UNEVEN["iterations"], UNEVEN["step"],
+                0.0, UNEVEN["damping"], p0, p0, rho, grad,
+            )  # fmt: skip
+    pos = unit * boxsize
+    if kernel is None:
+        return pos
+    for _ in range(UNEVEN["settle_rounds"]):
+        rho, _ = _target(density, pos / boxsize, boxsize, gradient=False)
+        pos = settle(
+            pos, kernel, eta, boxsize, c2=rho.mean() / rho, iterations=UNEVEN["settle_iterations"]
+        )
+    return pos
+
+
+def _stretched_line(density, n: int, boxsize: float) -> np.ndarray:
+    """In 1D, the lattice mapped through the inverse of the target's cumulative mass (on a grid
+    of 64 points per particle): equal masses at exactly the target's density."""
+    grid = (np.arange(64 * n) + 0.5) / (64 * n)
+    rho, _ = _target(density, grid[:, None], boxsize, gradient=False)
+    cdf = np.concatenate([[0.0], np.cumsum(rho)])
+    cdf /= cdf[-1]
+    edges = np.arange(64 * n + 1) / (64 * n)
+    x = np.interp((np.arange(n) + 0.5) / n, cdf, edges)
+    return np.ascontiguousarray(np.minimum(x, np.nextafter(1.0, 0.0))[:, None])
+
+
+def _target(density, unit: np.ndarray, boxsize: float, gradient: bool = True):
+    """The target density at ``unit * boxsize`` (checked) and its gradient there in the unit
+    box's coordinates, by central differences over a hundredth of the mean spacing (positions
+    wrapped into the box)."""
+
+    def at(x):
+        rho = np.asarray(density(x * boxsize), dtype=np.float64)
+        if rho.shape != (len(x),):
             raise ValueError(
-                f"density: must return one value per position, shape ({len(pos)},), got {rho.shape}"
+                f"density: must return one value per position, shape ({len(x)},), got {rho.shape}"
             )
         if not np.all(np.isfinite(rho) & (rho > 0)):
             raise ValueError("density: must return finite values > 0")
-        pos = settle(
-            pos, kernel, eta, boxsize, c2=rho.mean() / rho, iterations=UNEVEN["iterations"]
-        )
-    return pos
+        return rho
+
+    rho = at(unit.copy())
+    if not gradient:
+        return rho, None
+    n, dim = unit.shape
+    eps = 0.01 * n ** (-1.0 / dim)
+    grad = np.empty((n, dim))
+    for a in range(dim):
+        up, down = unit.copy(), unit.copy()
+        up[:, a] = (up[:, a] + eps) % 1.0
+        down[:, a] = (down[:, a] - eps) % 1.0
+        grad[:, a] = (at(up) - at(down)) / (2 * eps)  # per unit of the unit box
+    return rho, grad
 
 
 def settle(

@@ -28,9 +28,10 @@ fn box_of<const D: usize>(boxsize: &[f64]) -> sphkit_core::Result<[f64; D]> {
 /// `(positions, rms history)`.
 type Relaxed<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
 
-/// Relaxed positions (any order) and the rms relative density deviation per iteration.
+/// Relaxed positions (any order) and the rms relative density deviation per iteration; with
+/// `target` and `grad`, towards that density (its values and gradients at `pos`).
 #[pyfunction]
-#[pyo3(signature = (pos, boxsize, kernel, eta, max_iter, step, tol, damping, p_start, p_end))]
+#[pyo3(signature = (pos, boxsize, kernel, eta, max_iter, step, tol, damping, p_start, p_end, target=None, grad=None))]
 #[allow(clippy::too_many_arguments)]
 fn relax_glass<'py>(
     py: Python<'py>,
@@ -44,14 +45,23 @@ fn relax_glass<'py>(
     damping: f64,
     p_start: f64,
     p_end: f64,
+    target: Option<PyReadonlyArray1<'py, f64>>,
+    grad: Option<PyReadonlyArray2<'py, f64>>,
 ) -> PyResult<Relaxed<'py>> {
     let kind = KernelKind::from_name(kernel).map_err(crate::errors::to_py)?;
     let (n, dim) = points_shape(&pos, "pos")?;
     let flat = pos.as_slice()?;
+    let target = target.as_ref().map(|t| t.as_slice()).transpose()?;
+    let grad = grad.as_ref().map(|g| g.as_slice()).transpose()?;
     let opts = GlassOptions { eta, max_iter, step, tol, damping, p_start, p_end };
     let (out, history) = run(py, || {
         with_dim!(dim, D => {
-            let g = relax_with::<D>(kind, as_points(flat)?, box_of::<D>(&boxsize)?, &opts)?;
+            let target = match (target, grad) {
+                (Some(t), Some(g)) => Some((t, as_points::<D>(g)?)),
+                (None, None) => None,
+                _ => return Err(sphkit_core::SphError::invalid("grad", "goes with target")),
+            };
+            let g = relax_with::<D>(kind, as_points(flat)?, box_of::<D>(&boxsize)?, target, &opts)?;
             Ok((g.pos.iter().flatten().copied().collect::<Vec<f64>>(), g.history))
         })
     })?;
