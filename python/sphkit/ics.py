@@ -73,9 +73,10 @@ def glass(
     excess from its target and a background pressure that falls over the :data:`UNEVEN`
     rounds; the target and its gradient re-evaluated where the particles are before each
     round). In 1D the lattice is mapped through the target's cumulative mass instead (exact).
-    For ``1 + 0.5 sin(2 pi x)`` the SPH density (h-rho, eta = 2.4) scatters about the target
-    by about 1e-3 rms in 2D (32^2 and 64^2) and 3D (16^3); see ``tests/test_glass.py`` for
-    the measured values. With ``kernel`` the result is then settled, in rounds, into the force
+    For ``1 + 0.5 sin(2 pi x)`` the SPH density (h-rho, eta = 2.4) over the target scatters
+    about its mean by 3.2e-4 rms at 32^2, 2.5e-4 at 64^2 and 5.7e-4 at 16^3, 4.1e-3 at worst
+    (see ``tests/test_glass.py``); the cost grows with the rounds (64^2: 4 s, 16^3: 13 s on
+    2 cores). With ``kernel`` the result is then settled, in rounds, into the force
     equilibrium of a gas at uniform pressure (isothermal sound speeds ``c2 = 1 / density``).
     Contrasts of a few are reached this way; for larger ones start from a stretched set-up and
     :func:`settle`.
