@@ -199,12 +199,14 @@ pub fn relax_towards<K: Kernel, const D: usize>(
         // none from p0 alone (a uniform background pressure pushes nobody down the target's
         // gradient); the uniform case above where rho_t = rho_mean. A deficit counts only down
         // to -p0 / 2: a negative pressure pulled pairs together (the tensile instability)
-        let a_of = |i: usize| rho_t.map_or(0.0, |t| (p0 + delta[i].max(-0.5 * p0)) / (t[i] * t[i]));
+        let a: Vec<f64> = rho_t.map_or_else(Vec::new, |t| {
+            (0..n).map(|i| (p0 + delta[i].max(-0.5 * p0)) / (t[i] * t[i])).collect()
+        });
         let moves: Vec<[f64; D]> = (0..n)
             .into_par_iter()
             .map_init(Vec::new, |stack, i| {
                 let mut g = [0.0; D];
-                let (hi, ai) = (h_i(i), a_of(i));
+                let hi = h_i(i);
                 tree.for_each_pair(i, reach, stack, |p| {
                     let hj = h_i(p.j);
                     if p.r <= 0.0 || p.r >= K::SUPPORT * hi.max(hj) {
@@ -214,7 +216,7 @@ pub fn relax_towards<K: Kernel, const D: usize>(
                         mass * (2.0 * p0 + delta[i] + delta[p.j]) * K::dw::<D>(p.r, h) / p.r
                     } else {
                         let dw = 0.5 * (core(p.r, hi) + core(p.r, hj));
-                        mass * (ai + a_of(p.j)) * dw / p.r
+                        mass * (a[i] + a[p.j]) * dw / p.r
                     };
                     for a in 0..D {
                         g[a] += f * p.dx[a];
