@@ -37,8 +37,9 @@ INDIVIDUAL_SCHEME = {"timesteps": "individual", "total_energy": True, "energy_fa
 
 #: The formulation of the problems with contact discontinuities (square, Kelvin-Helmholtz):
 #: pressure-energy SPH (Hopkins 2013), whose pressure is smooth across a contact, so that no
-#: spurious surface tension holds the fluids apart (KH n = 128, M / M_linear at t = 0.6:
-#: 0.905 against density-energy's 0.826 with the same conductivity; 0.935 with KH_SCHEME).
+#: spurious surface tension holds the fluids apart (KH n = 128, M / M_linear at t = 0.6 / 0.8
+#: from the rows start with alpha_u = 1: 0.967 / 0.943 against density-energy's 0.949 / 0.925;
+#: from the glass start at t = 0.6: 0.905 against 0.826).
 FORMULATION_CONTACTS = "pressure_energy"
 
 #: The Gresho vortex's kernel and eta (113 neighbours in 2D): the vortex is steady, so all its
@@ -264,8 +265,9 @@ SQUARE_SCHEME = {"alpha_min": 0.2, "alpha_u": 0.5, "conduction_velocity": False}
 
 
 #: Kelvin-Helmholtz's scheme options with pressure-energy SPH: half the conductivity (n = 128,
-#: M / M_linear at t = 0.6 / 0.8 with alpha_u = 0.25, 0.5, 1, 2: 0.870 / 0.666, 0.935 / 0.787,
-#: 0.905 / 0.764, 0.801 / 0.639; 0 gave 0.843 / 0.669).
+#: M / M_linear at t = 0.6 / 0.8 from the rows start: 0.984 / 0.963 with alpha_u = 0.5, 0.967 /
+#: 0.943 with 1; from the glass start, alpha_u = 0.25, 0.5, 1, 2: 0.870 / 0.666, 0.935 / 0.787,
+#: 0.905 / 0.764, 0.801 / 0.639, and 0 gave 0.843 / 0.669).
 KH_SCHEME = {"alpha_u": 0.5}
 
 #: The square test's pressure.
@@ -277,52 +279,126 @@ def _kh_remap(y: np.ndarray, samples: int = 200_001) -> np.ndarray:
     y so that their mass follows the smooth profile: ``Y = M_smooth^-1(M_step(y))``, M the
     cumulative mass per unit length in x (both total 3/2)."""
     grid = np.linspace(0.0, 1.0, samples)
-    rho = exact.kh_density(grid)
-    m_smooth = np.concatenate([[0.0], np.cumsum(0.5 * (rho[1:] + rho[:-1]) * np.diff(grid))])
-    m_smooth *= 1.5 / m_smooth[-1]
+    m_smooth = _kh_cumulative_mass(grid)
     # M_step(y): 1 per unit y outside, 2 inside
     m_step = y + np.clip(y - 0.25, 0.0, 0.5)
     return np.interp(m_step, m_smooth, grid)
 
 
-def kelvin_helmholtz(n: int = 128, kernel: str = KERNEL_2D, settle: bool = True, **scheme):
+def _kh_cumulative_mass(grid: np.ndarray) -> np.ndarray:
+    """The profile's mass per unit length in x below each point of ``grid`` (which spans
+    ``[0, 1]`` or ``[0, 1/2]``), by trapezoids scaled to the exact total: the mean density
+    over either span is 3/2 (the smoothing is antisymmetric about y = 1/4 and 3/4)."""
+    rho = exact.kh_density(grid)
+    m = np.concatenate([[0.0], np.cumsum(0.5 * (rho[1:] + rho[:-1]) * np.diff(grid))])
+    return m * (1.5 * (grid[-1] - grid[0]) / m[-1])
+
+
+def _kh_rows(n: int, samples: int = 100_001) -> tuple[np.ndarray, float]:
+    """Rows along the flow, staggered (hexagonal where the density is uniform): each row holds
+    ``round(n sqrt(rho sqrt(3) / 2))`` evenly spaced particles for the density where it
+    starts, and the rows' centres follow the profile's cumulative mass, so that the mean
+    density along each row is the profile's. Built for ``0 <= y < 1/2`` and mirrored about
+    y = 1/2 (the profile is symmetric), so the row count is even and the stagger wraps.
+    Returns the positions and the (equal) particle mass, which makes the total exactly 3/2."""
+    grid = np.linspace(0.0, 0.5, samples)
+    rho = exact.kh_density(grid)
+    cumulative = _kh_cumulative_mass(grid)
+    half = cumulative[-1]
+    m0 = 1.0 / n**2
+    counts, below = [], 0.0
+    while True:
+        # a hexagonal row: spacing dx = sqrt(2 m / (sqrt(3) rho)) in x, sqrt(3) dx / 2 in y
+        count = int(round(n * np.sqrt(np.sqrt(3.0) / 2.0 * np.interp(
+            np.interp(below, cumulative, grid), grid, rho))))  # fmt: skip
+        if below + 0.5 * count * m0 > half:
+            break
+        counts.append(count)
+        below += count * m0
+    counts = np.array(counts)
+    mass = half / counts.sum()
+    edges = np.concatenate([[0.0], np.cumsum(counts * mass)])
+    y = np.interp(0.5 * (edges[1:] + edges[:-1]), cumulative, grid)
+    y, counts = np.concatenate([y, 1.0 - y[::-1]]), np.concatenate([counts, counts[::-1]])
+    rows = [
+        np.stack([(np.arange(c) + 0.25 + 0.5 * (r % 2)) / c, np.full(c, yr)], axis=1)
+        for r, (c, yr) in enumerate(zip(counts, y, strict=True))
+    ]
+    return np.concatenate(rows), float(mass)
+
+
+def kelvin_helmholtz(
+    n: int = 128,
+    kernel: str = KERNEL_2D,
+    start: str = "rows",
+    settle: bool | None = None,
+    **scheme,
+):
     """The Kelvin-Helmholtz instability of McNally, Lyra & Passy (2012, ApJS 201, 18): periodic
     ``[0, 1)^2``, rho 1 outside and 2 inside ``1/4 < y < 3/4``, v_x +0.5 / -0.5, both smoothed
     exponentially over L = 0.025 (:func:`sphkit.exact.kh_density`), P = 2.5, gamma = 5/3, seed
-    ``v_y = 0.01 sin(4 pi x)``; equal masses, ``n`` particles per unit length in the light gas.
+    ``v_y = 0.01 sin(4 pi x)``; equal masses, ``n`` particles per unit length in the light gas
+    (mass ``1 / n^2`` up to the rounding of the rows).
 
     Defaults: pressure-energy SPH (:data:`FORMULATION_CONTACTS`) with :data:`KH_SCHEME` (half
-    the conductivity). Set-up: a glass of ``n^2`` particles for the light bands and one of
-    ``round(sqrt(2) n)^2`` for the dense band (both settled for the quintic at ``eta = 3.0``:
-    :data:`KERNEL_2D`, :data:`ETA_2D`), cut at y = 1/4 and 3/4, then moved along y so that their
-    mass follows the smoothed profile (:func:`_kh_remap`), then (``settle``) settled together
-    into density-energy SPH's force equilibrium of the profile's pressure balance
-    (:func:`sphkit.ics.settle`, ``c2 = P / rho`` at each particle's y); v and u from the profile
-    at the particles' y. The mode amplitude is :func:`sphkit.analysis.kh_mode_amplitude`;
-    linear theory is :func:`sphkit.exact.kh_linear_amplitude`.
+    the conductivity), the quintic at ``eta = 3.0`` (:data:`KERNEL_2D`, :data:`ETA_2D`).
+
+    ``start = "rows"`` (default, :func:`_kh_rows`): staggered rows along the flow, each with as
+    many evenly spaced particles as the density where it lies asks for, placed in y through the
+    profile's cumulative mass; not settled. The shearing layers then slide past each other in
+    order: at n = 128 the mean velocity profile keeps its width to t = 0.6 (within 1 %; on
+    the glass it widens by 26 %, which slows the growth: M / M_linear at t = 0.6 / 0.8 is
+    0.984 / 0.963 against the glass's 0.943 / 0.790, and 0.927 / 0.905 against 0.380 / 0.216
+    at n = 64).
+
+    ``start = "glass"``: a glass of ``n^2`` particles for the light bands and one of
+    ``round(sqrt(2) n)^2`` for the dense band (both settled for the kernel), cut at y = 1/4
+    and 3/4, then moved along y so that their mass follows the smoothed profile
+    (:func:`_kh_remap`), then (``settle``, the default for this start) settled together into
+    density-energy SPH's force equilibrium of the profile's pressure balance
+    (:func:`sphkit.ics.settle`, ``c2 = P / rho`` at each particle's y).
+
+    v and u come from the profile at the particles' y. The mode amplitude is
+    :func:`sphkit.analysis.kh_mode_amplitude`; linear theory is
+    :func:`sphkit.exact.kh_linear_amplitude`.
     """
     n = _check_n(n)
+    if start not in ("rows", "glass"):
+        raise ValueError(f"start: must be 'rows' or 'glass', got {start!r}")
+    if settle is None:
+        settle = start == "glass"
     scheme.setdefault("eta", ETA_2D)
     gamma = scheme.pop("gamma", exact.KH_GAMMA)
     if scheme.setdefault("formulation", FORMULATION_CONTACTS) == "pressure_energy":
         scheme = {**KH_SCHEME, **scheme}
-    light = ics.glass(n, 2, kernel=kernel, eta=scheme["eta"])
-    dense = ics.glass(int(round(np.sqrt(2.0) * n)), 2, kernel=kernel, eta=scheme["eta"])
+    if start == "rows":
+        pos, mass = _kh_rows(n)
+    else:
+        pos, mass = _kh_cut_glasses(n, kernel, scheme["eta"]), 1.0 / n**2
+    rho = exact.kh_density(pos[:, 1])
+    if settle:
+        # settled in density-energy SPH's equilibrium whatever the run's formulation: with
+        # pressure-energy SPH's own, M / M_linear at t = 0.6 is 0.78 instead of 0.905 (n = 128,
+        # glass start)
+        pos = ics.settle(pos, kernel, scheme["eta"], c2=exact.KH_PRESSURE / rho)
+    y = pos[:, 1]
+    vel = np.stack([exact.kh_velocity_x(y), exact.kh_velocity_y(pos[:, 0])], axis=1)
+    u = exact.KH_PRESSURE / ((gamma - 1.0) * rho)
+    return Simulation(pos, vel, mass, u, boxsize=1.0, kernel=kernel, gamma=gamma, **scheme)
+
+
+def _kh_cut_glasses(n: int, kernel: str, eta: float) -> np.ndarray:
+    """Kelvin-Helmholtz's glass start before settling: two settled glasses cut at y = 1/4 and
+    3/4 and moved along y onto the smoothed profile (see :func:`kelvin_helmholtz`)."""
+    light = ics.glass(n, 2, kernel=kernel, eta=eta)
+    dense = ics.glass(int(round(np.sqrt(2.0) * n)), 2, kernel=kernel, eta=eta)
 
     def in_band(p):
         return (p[:, 1] >= 0.25) & (p[:, 1] < 0.75)
 
     pos = np.concatenate([light[~in_band(light)], dense[in_band(dense)]])
     pos[:, 1] = _kh_remap(pos[:, 1])
-    rho = exact.kh_density(pos[:, 1])
-    if settle:
-        # settled in density-energy SPH's equilibrium whatever the run's formulation: with
-        # pressure-energy SPH's own, M / M_linear at t = 0.6 is 0.78 instead of 0.905 (n = 128)
-        pos = ics.settle(pos, kernel, scheme["eta"], c2=exact.KH_PRESSURE / rho)
-    y = pos[:, 1]
-    vel = np.stack([exact.kh_velocity_x(y), exact.kh_velocity_y(pos[:, 0])], axis=1)
-    u = exact.KH_PRESSURE / ((gamma - 1.0) * rho)
-    return Simulation(pos, vel, 1.0 / n**2, u, boxsize=1.0, kernel=kernel, gamma=gamma, **scheme)
+    return pos
 
 
 #: The Noh problem's initial specific internal energy (P = 6.7e-7: a cold gas).

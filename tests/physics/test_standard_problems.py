@@ -16,9 +16,11 @@ printed (``pytest -s``).
   particles drift <= ``SQUARE_DRIFT_MAX`` = 1.0 inner spacings rms (0.74). With
   density-energy SPH the settled start is in force equilibrium (rms |a| 100 times below the
   unsettled one's).
-- Kelvin-Helmholtz, n = 32: the set-up (mass of the profile, the seed's mode amplitude
-  M(0) = 0.01, the pressure balance) and a short run that stays finite and conserves energy
-  (and momentum: to 1e-4 with the default individual steps, to round-off with global ones).
+- Kelvin-Helmholtz, n = 32: the set-up of both starts (mass of the profile, the seed's mode
+  amplitude M(0) = 0.01, the density profile: L1 0.008 from the rows, 0.031 from the glass)
+  and a short run that stays finite and conserves energy (and momentum: to 1e-4 with the
+  default individual steps, to round-off with global ones); n = ``KH_N`` = 64 (default rows
+  start) to t = 0.8: M / M_linear >= ``KH_GROWTH_MIN`` = 0.88 at t = 0.6 and 0.8.
 """
 
 import functools
@@ -31,6 +33,7 @@ import sphkit
 GRESHO_L1_TOL, GRESHO_KE_MIN = 0.08, 0.92
 NOH_PLATEAU_MIN, NOH_CORE_MIN, NOH_ENERGY_TOL, NOH_RADIUS_RTOL = 0.87, 0.5, 2e-4, 0.10
 SQUARE_IOU_MIN, SQUARE_DRIFT_MAX = 0.90, 1.0
+KH_N, KH_GROWTH_MIN = 64, 0.88
 
 
 def kinetic(f) -> float:
@@ -119,21 +122,26 @@ def test_square_set_up():
     assert rms_acc() < 1e-2 * rms_acc(settle=False)
 
 
-def test_kelvin_helmholtz_set_up_and_short_run():
-    sim = sphkit.problems.kelvin_helmholtz(32)
+@pytest.mark.parametrize("start", ["rows", "glass"])
+def test_kelvin_helmholtz_set_up(start):
+    sim = sphkit.problems.kelvin_helmholtz(32, start=start)
     f = sim.fields()
     m0 = sphkit.analysis.kh_mode_amplitude(f["pos"], f["vel"], f["mass"], f["rho"])
     assert m0 == pytest.approx(0.01, rel=0.02)
     assert f["mass"].sum() == pytest.approx(1.5, rel=0.01)
     y = f["pos"][:, 1]
     err = np.mean(np.abs(f["rho"] - sphkit.exact.kh_density(y)))
-    print(f"\nKH n = 32: M(0) = {m0:.5f}, L1(rho - profile) = {err:.4f}")
-    assert err < 0.05
+    print(f"\nKH n = 32, {start}: M(0) = {m0:.5f}, L1(rho - profile) = {err:.4f}")
+    assert err < (0.015 if start == "rows" else 0.05)
+
+
+def test_kelvin_helmholtz_short_run_conserves():
+    sim = sphkit.problems.kelvin_helmholtz(32)
     sim.run(0.2, progress=False)
     drift, energy = kh_conservation(sim)
     # the default, individual steps: a pair in two bins exchanges momentum over two different
-    # steps, so momentum drifts a little (measured 1.9e-5); the total energy is conserved
-    print(f"individual steps to t = 0.2: momentum {drift:.2e}, energy {energy:.2e}")
+    # steps, so momentum drifts a little; the total energy is conserved
+    print(f"\nindividual steps to t = 0.2: momentum {drift:.2e}, energy {energy:.2e}")
     assert drift < 1e-4
     assert energy < 1e-10
     # the global step conserves momentum to round-off
@@ -142,6 +150,17 @@ def test_kelvin_helmholtz_set_up_and_short_run():
     drift, _ = kh_conservation(sim)
     print(f"global steps to t = 0.05: momentum {drift:.2e}")
     assert drift < 1e-12
+
+
+def test_kelvin_helmholtz_grows_at_the_linear_rate():
+    sim = sphkit.problems.kelvin_helmholtz(KH_N)
+    for t in (0.6, 0.8):
+        sim.run(t, progress=False)
+        f = sim.fields()
+        m = sphkit.analysis.kh_mode_amplitude(f["pos"], f["vel"], f["mass"], f["rho"])
+        ratio = m / float(sphkit.exact.kh_linear_amplitude(t))
+        print(f"\nKH n = {KH_N}, t = {t}: M = {m:.5f}, M / M_linear = {ratio:.3f}")
+        assert ratio > KH_GROWTH_MIN
 
 
 def kh_conservation(sim) -> tuple[float, float]:
