@@ -38,7 +38,7 @@ INDIVIDUAL_SCHEME = {"timesteps": "individual", "total_energy": True, "energy_fa
 #: The formulation of the problems with contact discontinuities (square, Kelvin-Helmholtz):
 #: pressure-energy SPH (Hopkins 2013), whose pressure is smooth across a contact, so that no
 #: spurious surface tension holds the fluids apart (KH n = 128, M / M_linear at t = 0.6 / 0.8
-#: from the rows start with alpha_u = 1: 0.967 / 0.943 against density-energy's 0.949 / 0.925;
+#: from the lattice start with alpha_u = 1: 0.967 / 0.943 against density-energy's 0.949 / 0.925;
 #: from the glass start at t = 0.6: 0.905 against 0.826).
 FORMULATION_CONTACTS = "pressure_energy"
 
@@ -265,7 +265,7 @@ SQUARE_SCHEME = {"alpha_min": 0.2, "alpha_u": 0.5, "conduction_velocity": False}
 
 
 #: Kelvin-Helmholtz's scheme options with pressure-energy SPH: half the conductivity (n = 128,
-#: M / M_linear at t = 0.6 / 0.8 from the rows start: 0.984 / 0.963 with alpha_u = 0.5, 0.967 /
+#: M / M_linear at t = 0.6 / 0.8 from the lattice start: 0.984 / 0.963 with alpha_u = 0.5, 0.967 /
 #: 0.943 with 1; from the glass start, alpha_u = 0.25, 0.5, 1, 2: 0.870 / 0.666, 0.935 / 0.787,
 #: 0.905 / 0.764, 0.801 / 0.639, and 0 gave 0.843 / 0.669).
 KH_SCHEME = {"alpha_u": 0.5}
@@ -294,7 +294,7 @@ def _kh_cumulative_mass(grid: np.ndarray) -> np.ndarray:
     return m * (1.5 * (grid[-1] - grid[0]) / m[-1])
 
 
-def _kh_rows(n: int, samples: int = 100_001) -> tuple[np.ndarray, float]:
+def _kh_lattice(n: int, samples: int = 100_001) -> tuple[np.ndarray, float]:
     """Rows along the flow, staggered (hexagonal where the density is uniform): each row holds
     ``round(n sqrt(rho sqrt(3) / 2))`` evenly spaced particles for the density where it
     starts, and the rows' centres follow the profile's cumulative mass, so that the mean
@@ -330,7 +330,7 @@ def _kh_rows(n: int, samples: int = 100_001) -> tuple[np.ndarray, float]:
 def kelvin_helmholtz(
     n: int = 128,
     kernel: str = KERNEL_2D,
-    start: str = "rows",
+    start: str = "lattice",
     settle: bool | None = None,
     **scheme,
 ):
@@ -343,13 +343,13 @@ def kelvin_helmholtz(
     Defaults: pressure-energy SPH (:data:`FORMULATION_CONTACTS`) with :data:`KH_SCHEME` (half
     the conductivity), the quintic at ``eta = 3.0`` (:data:`KERNEL_2D`, :data:`ETA_2D`).
 
-    ``start = "rows"`` (default, :func:`_kh_rows`): staggered rows along the flow, each with as
-    many evenly spaced particles as the density where it lies asks for, placed in y through the
-    profile's cumulative mass; not settled. The shearing layers then slide past each other in
-    order: at n = 128 the mean velocity profile keeps its width to t = 0.6 (within 1 %; on
-    the glass it widens by 26 %, which slows the growth: M / M_linear at t = 0.6 / 0.8 is
-    0.984 / 0.963 against the glass's 0.943 / 0.790, and 0.927 / 0.905 against 0.380 / 0.216
-    at n = 64).
+    ``start = "lattice"`` (default, :func:`_kh_lattice`): staggered rows along the flow, each
+    with as many evenly spaced particles as the density where it lies asks for, placed in y
+    through the profile's cumulative mass; not settled (``settle=True`` settles it as below:
+    0.994 / 0.927 at t = 0.6 / 0.8). The shearing layers then slide past each other in order:
+    at n = 128 the mean velocity profile keeps its width to t = 0.6 (within 1 %; on the glass
+    it widens by 26 %, which slows the growth: M / M_linear at t = 0.6 / 0.8 is 0.984 / 0.963
+    against the glass's 0.943 / 0.790, and 0.927 / 0.905 against 0.380 / 0.216 at n = 64).
 
     ``start = "glass"``: a glass of ``n^2`` particles for the light bands and one of
     ``round(sqrt(2) n)^2`` for the dense band (both settled for the kernel), cut at y = 1/4
@@ -363,16 +363,16 @@ def kelvin_helmholtz(
     :func:`sphkit.exact.kh_linear_amplitude`.
     """
     n = _check_n(n)
-    if start not in ("rows", "glass"):
-        raise ValueError(f"start: must be 'rows' or 'glass', got {start!r}")
+    if start not in ("lattice", "glass"):
+        raise ValueError(f"start: must be 'lattice' or 'glass', got {start!r}")
     if settle is None:
         settle = start == "glass"
     scheme.setdefault("eta", ETA_2D)
     gamma = scheme.pop("gamma", exact.KH_GAMMA)
     if scheme.setdefault("formulation", FORMULATION_CONTACTS) == "pressure_energy":
         scheme = {**KH_SCHEME, **scheme}
-    if start == "rows":
-        pos, mass = _kh_rows(n)
+    if start == "lattice":
+        pos, mass = _kh_lattice(n)
     else:
         pos, mass = _kh_cut_glasses(n, kernel, scheme["eta"]), 1.0 / n**2
     rho = exact.kh_density(pos[:, 1])

@@ -17,9 +17,9 @@ printed (``pytest -s``).
   density-energy SPH the settled start is in force equilibrium (rms |a| 100 times below the
   unsettled one's).
 - Kelvin-Helmholtz, n = 32: the set-up of both starts (mass of the profile, the seed's mode
-  amplitude M(0) = 0.01, the density profile: L1 0.008 from the rows, 0.031 from the glass)
+  amplitude M(0) = 0.01, the density profile: L1 0.008 from the lattice, 0.031 from the glass)
   and a short run that stays finite and conserves energy (and momentum: to 1e-4 with the
-  default individual steps, to round-off with global ones); n = ``KH_N`` = 64 (default rows
+  default individual steps, to round-off with global ones); n = ``KH_N`` = 64 (default lattice
   start) to t = 0.8: M / M_linear >= ``KH_GROWTH_MIN`` = 0.88 at t = 0.6 and 0.8.
 """
 
@@ -122,7 +122,7 @@ def test_square_set_up():
     assert rms_acc() < 1e-2 * rms_acc(settle=False)
 
 
-@pytest.mark.parametrize("start", ["rows", "glass"])
+@pytest.mark.parametrize("start", ["lattice", "glass"])
 def test_kelvin_helmholtz_set_up(start):
     sim = sphkit.problems.kelvin_helmholtz(32, start=start)
     f = sim.fields()
@@ -132,7 +132,12 @@ def test_kelvin_helmholtz_set_up(start):
     y = f["pos"][:, 1]
     err = np.mean(np.abs(f["rho"] - sphkit.exact.kh_density(y)))
     print(f"\nKH n = 32, {start}: M(0) = {m0:.5f}, L1(rho - profile) = {err:.4f}")
-    assert err < (0.015 if start == "rows" else 0.05)
+    assert err < (0.015 if start == "lattice" else 0.05)
+
+
+def test_kelvin_helmholtz_rejects_an_unknown_start():
+    with pytest.raises(ValueError, match="start"):
+        sphkit.problems.kelvin_helmholtz(32, start="rows")
 
 
 def test_kelvin_helmholtz_short_run_conserves():
