@@ -38,8 +38,8 @@ INDIVIDUAL_SCHEME = {"timesteps": "individual", "total_energy": True, "energy_fa
 #: The formulation of the problems with contact discontinuities (square, Kelvin-Helmholtz):
 #: pressure-energy SPH (Hopkins 2013), whose pressure is smooth across a contact, so that no
 #: spurious surface tension holds the fluids apart (KH n = 128, M / M_linear at t = 0.6 / 0.8
-#: from the lattice start with alpha_u = 1: 0.967 / 0.943 against density-energy's 0.949 / 0.925;
-#: from the glass start at t = 0.6: 0.905 against 0.826).
+#: from the lattice start, quintic at eta = 3.0, alpha_u = 1: 0.967 / 0.943 against
+#: density-energy's 0.949 / 0.925; from the glass start at t = 0.6: 0.905 against 0.826).
 FORMULATION_CONTACTS = "pressure_energy"
 
 #: The Gresho vortex's kernel and eta (113 neighbours in 2D): the vortex is steady, so all its
@@ -264,11 +264,24 @@ def square(n: int = 64, kernel: str = KERNEL_2D, settle: bool | None = None, **s
 SQUARE_SCHEME = {"alpha_min": 0.2, "alpha_u": 0.5, "conduction_velocity": False}
 
 
-#: Kelvin-Helmholtz's scheme options with pressure-energy SPH: half the conductivity (n = 128,
-#: M / M_linear at t = 0.6 / 0.8 from the lattice start: 0.984 / 0.963 with alpha_u = 0.5, 0.967 /
-#: 0.943 with 1; from the glass start, alpha_u = 0.25, 0.5, 1, 2: 0.870 / 0.666, 0.935 / 0.787,
-#: 0.905 / 0.764, 0.801 / 0.639, and 0 gave 0.843 / 0.669).
-KH_SCHEME = {"alpha_u": 0.5}
+#: Kelvin-Helmholtz's scheme options with pressure-energy SPH: no conductivity (its pressure is
+#: uniform, and pressure-energy SPH's is smooth across the contact). n = 128, lattice start,
+#: M / M_linear at t = 0.6 / 0.8 and the ln M slope over 0.6-1.0 against linear theory's:
+#: Wendland C4 at eta = 5.0 with alpha_u = 0: 0.987 / 0.978, 0.982; with alpha_u = 0.5: 0.950 /
+#: 0.932, 0.969. Quintic at eta = 3.0: alpha_u = 0: 1.005 / 0.988, 0.918; 0.5: 0.984 / 0.963,
+#: 0.918; 1: 0.967 / 0.943, 0.910. From the glass start (quintic, eta = 3.0), alpha_u = 0, 0.25,
+#: 0.5, 1, 2: 0.843 / 0.669, 0.870 / 0.666, 0.935 / 0.787, 0.905 / 0.764, 0.801 / 0.639.
+KH_SCHEME = {"alpha_u": 0.0}
+
+#: Kelvin-Helmholtz's kernel and eta (79 neighbours): once the growing mode disorders the
+#: lattice, the particle noise thickens the shear layer and slows the growth, less so with more
+#: neighbours. n = 128, alpha_u = 0.5, M / M_linear at t = 0.6 / 0.8 and the slope ratio:
+#: Wendland C4 at eta = 4.0, 4.5, 5.0, 6.0: 0.923 / 0.880, 0.929; 0.948 / 0.920, 0.958; 0.950 /
+#: 0.932, 0.969; 0.945 / 0.935, 0.977; the quintic at eta = 3.0 / 3.3: 0.984 / 0.963, 0.918;
+#: 0.961 / 0.924, 0.914. A converged grid solution (MUSCL-Hancock, HLLC, 512^2) gives 1.000 /
+#: 0.996, 0.985.
+KERNEL_KH = "wendland_c4"
+ETA_KH = 5.0
 
 #: The square test's pressure.
 SQUARE_PRESSURE = 2.5
@@ -329,7 +342,7 @@ def _kh_lattice(n: int, samples: int = 100_001) -> tuple[np.ndarray, float]:
 
 def kelvin_helmholtz(
     n: int = 128,
-    kernel: str = KERNEL_2D,
+    kernel: str = KERNEL_KH,
     start: str = "lattice",
     settle: bool | None = None,
     **scheme,
@@ -340,16 +353,18 @@ def kelvin_helmholtz(
     ``v_y = 0.01 sin(4 pi x)``; equal masses, ``n`` particles per unit length in the light gas
     (mass ``1 / n^2`` up to the rounding of the rows).
 
-    Defaults: pressure-energy SPH (:data:`FORMULATION_CONTACTS`) with :data:`KH_SCHEME` (half
-    the conductivity), the quintic at ``eta = 3.0`` (:data:`KERNEL_2D`, :data:`ETA_2D`).
+    Defaults: pressure-energy SPH (:data:`FORMULATION_CONTACTS`) with :data:`KH_SCHEME` (no
+    conductivity), Wendland C4 at ``eta = 5.0`` (:data:`KERNEL_KH`, :data:`ETA_KH`).
 
     ``start = "lattice"`` (default, :func:`_kh_lattice`): staggered rows along the flow, each
     with as many evenly spaced particles as the density where it lies asks for, placed in y
-    through the profile's cumulative mass; not settled (``settle=True`` settles it as below:
-    0.994 / 0.927 at t = 0.6 / 0.8). The shearing layers then slide past each other in order:
-    at n = 128 the mean velocity profile keeps its width to t = 0.6 (within 1 %; on the glass
-    it widens by 26 %, which slows the growth: M / M_linear at t = 0.6 / 0.8 is 0.984 / 0.963
-    against the glass's 0.943 / 0.790, and 0.927 / 0.905 against 0.380 / 0.216 at n = 64).
+    through the profile's cumulative mass; not settled. The shearing layers then slide past
+    each other in order: at n = 128 (quintic, eta = 3.0, alpha_u = 0.5) the mean velocity
+    profile keeps its width to t = 0.6 within 1 %, where on the glass it widens by 26 % and
+    slows the growth: M / M_linear at t = 0.6 / 0.8 is 0.984 / 0.963 against the glass's
+    0.943 / 0.790 (n = 64: 0.927 / 0.905 against 0.380 / 0.216; settling the lattice as
+    below: 0.994 / 0.927). With the defaults: 0.987 / 0.978 at n = 128, 0.981 / 0.988 at
+    n = 64 (see :data:`KERNEL_KH` and :data:`KH_SCHEME` for the choice).
 
     ``start = "glass"``: a glass of ``n^2`` particles for the light bands and one of
     ``round(sqrt(2) n)^2`` for the dense band (both settled for the kernel), cut at y = 1/4
@@ -367,7 +382,7 @@ def kelvin_helmholtz(
         raise ValueError(f"start: must be 'lattice' or 'glass', got {start!r}")
     if settle is None:
         settle = start == "glass"
-    scheme.setdefault("eta", ETA_2D)
+    scheme.setdefault("eta", ETA_KH)
     gamma = scheme.pop("gamma", exact.KH_GAMMA)
     if scheme.setdefault("formulation", FORMULATION_CONTACTS) == "pressure_energy":
         scheme = {**KH_SCHEME, **scheme}

@@ -17,10 +17,12 @@ printed (``pytest -s``).
   density-energy SPH the settled start is in force equilibrium (rms |a| 100 times below the
   unsettled one's).
 - Kelvin-Helmholtz, n = 32: the set-up of both starts (mass of the profile, the seed's mode
-  amplitude M(0) = 0.01, the density profile: L1 0.008 from the lattice, 0.031 from the glass)
+  amplitude M(0) = 0.01, the density profile with the quintic at eta = 3.0: L1 0.008 from the
+  lattice, 0.031 from the glass)
   and a short run that stays finite and conserves energy (and momentum: to 1e-4 with the
-  default individual steps, to round-off with global ones); n = ``KH_N`` = 64 (default lattice
-  start) to t = 0.8: M / M_linear >= ``KH_GROWTH_MIN`` = 0.88 at t = 0.6 and 0.8.
+  default individual steps, to round-off with global ones); n = ``KH_N`` = 64 (the problem's
+  defaults: lattice start, Wendland C4 at eta = 5.0, no conductivity) to t = 0.8: M / M_linear
+  within ``KH_GROWTH_TOL`` = 0.05 of 1 at t = 0.6 and 0.8.
 """
 
 import functools
@@ -33,7 +35,7 @@ import sphkit
 GRESHO_L1_TOL, GRESHO_KE_MIN = 0.08, 0.92
 NOH_PLATEAU_MIN, NOH_CORE_MIN, NOH_ENERGY_TOL, NOH_RADIUS_RTOL = 0.87, 0.5, 2e-4, 0.10
 SQUARE_IOU_MIN, SQUARE_DRIFT_MAX = 0.90, 1.0
-KH_N, KH_GROWTH_MIN = 64, 0.88
+KH_N, KH_GROWTH_TOL = 64, 0.05
 
 
 def kinetic(f) -> float:
@@ -124,7 +126,9 @@ def test_square_set_up():
 
 @pytest.mark.parametrize("start", ["lattice", "glass"])
 def test_kelvin_helmholtz_set_up(start):
-    sim = sphkit.problems.kelvin_helmholtz(32, start=start)
+    # the narrower quintic (eta = 3.0), so that the SPH density resolves the profile at n = 32
+    # (with the default Wendland C4 at eta = 5.0, h = 0.16 smooths it over 6 L: L1 0.020)
+    sim = sphkit.problems.kelvin_helmholtz(32, start=start, kernel="quintic", eta=3.0)
     f = sim.fields()
     m0 = sphkit.analysis.kh_mode_amplitude(f["pos"], f["vel"], f["mass"], f["rho"])
     assert m0 == pytest.approx(0.01, rel=0.02)
@@ -165,7 +169,7 @@ def test_kelvin_helmholtz_grows_at_the_linear_rate():
         m = sphkit.analysis.kh_mode_amplitude(f["pos"], f["vel"], f["mass"], f["rho"])
         ratio = m / float(sphkit.exact.kh_linear_amplitude(t))
         print(f"\nKH n = {KH_N}, t = {t}: M = {m:.5f}, M / M_linear = {ratio:.3f}")
-        assert ratio > KH_GROWTH_MIN
+        assert abs(ratio - 1.0) < KH_GROWTH_TOL
 
 
 def kh_conservation(sim) -> tuple[float, float]:

@@ -48,7 +48,7 @@ SCHEME_DEFAULTS = {
 #: scheme before individual steps became the default (and ``sphkit.mpi``'s default, which runs
 #: no other yet). It conserves linear momentum to round-off; individual steps do not (a pair in
 #: two bins exchanges momentum over two different steps: Kelvin-Helmholtz n = 32 to t = 0.2,
-#: 2.4e-6 of sum m |v|), as in SWIFT and Gadget.
+#: 1.4e-6 of sum m |v|), as in SWIFT and Gadget.
 GLOBAL_SCHEME = {"timesteps": "global", "total_energy": False, "energy_factor": 0.1}
 
 #: Allowed values of the string options.
