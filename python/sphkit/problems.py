@@ -77,6 +77,12 @@ def sod(
     switch gives L1(rho) = 0.0030 against 0.0031 for a constant alpha = 1; with the library's
     ``eta = 2.4`` the two give 0.0043 and 0.0042.
 
+    ``dim = 2``: a square lattice (spacing 1/n) on the left and, on the right, the sublattice of
+    every eighth of its sites (a square lattice of spacing ``2 sqrt(2) / n`` rotated by 45
+    degrees, so that it tiles the strip ``width / n`` wide, ``width`` a multiple of 4), with the
+    library's ``eta = 2.4``: L1(rho) = 0.0142 at n = 128, 0.0109 at n = 256 (``width`` 16; 0.0109
+    at eta = 3.0 and n = 128, width 32).
+
     ``dim = 3``: cubic lattices (spacing 1/n left, 2/n right) in a slab ``width / n`` wide and
     periodic across. The rarefaction stretches the lattice 2.3 times along x only; with the
     default 58 neighbours the kernel then spans barely one lattice plane along x and the plateau
@@ -88,12 +94,13 @@ def sod(
     neighbour number works, though the lattice at ``eta = 3.0`` is still closer to the exact
     solution (n = 48, t = 0.2: L1(rho) 0.021 glass, 0.015 lattice; lattice at eta = 2.4: 0.030).
     """
-    if dim not in (1, 3):
-        raise ValueError(f"dim: the Sod problem is set up in 1 or 3 dimensions, got {dim}")
+    if dim not in (1, 2, 3):
+        raise ValueError(f"dim: the Sod problem is set up in 1, 2 or 3 dimensions, got {dim}")
     if start not in ("lattice", "glass") or (start == "glass" and dim != 3):
         raise ValueError(f'start: must be "lattice", or "glass" in 3D, got {start!r}')
-    # equal-mass particles: the right-hand lattice spacing is 8 (1D) or 2 (3D) times the left's
-    step = 8 if dim == 1 else 2
+    # equal-mass particles: the right-hand lattice spacing is 8 (1D), 2 sqrt(2) (2D, in steps
+    # of 2 along x) or 2 (3D) times the left's
+    step = 8 if dim == 1 else 4 if dim == 2 else 2
     if int(n) < 8 or int(n) % step:
         raise ValueError(f"n: must be a multiple of {step} and >= 8 in {dim}D, got {n}")
     n = int(n)
@@ -106,6 +113,10 @@ def sod(
         pos = np.concatenate([xl, xr])[:, None]
         mass = rho_l * dx
         boxsize, origin = [2.0], [-1.0]
+    elif dim == 2:
+        pos = _sod_strip(n, width)
+        mass = rho_l * dx**2
+        boxsize, origin = [2.0, width * dx], [-1.0, 0.0]
     else:
         if width % 2:
             raise ValueError(f"width: must be even in 3D, got {width}")
@@ -120,13 +131,28 @@ def sod(
         mass = rho_l * dx**3
         boxsize, origin = [2.0, side, side], [-1.0, 0.0, 0.0]
     # resolution defaults of the two tubes (measured, n = 800 in 1D, n = 60 in 3D; see above)
-    scheme.setdefault("eta", 2.0 if dim == 1 else 3.0 if start == "lattice" else 2.4)
+    scheme.setdefault("eta", 2.0 if dim == 1 else 3.0 if dim == 3 and start == "lattice" else 2.4)
     is_left = pos[:, 0] < 0
     gamma = scheme.pop("gamma", SOD_GAMMA)
     u = np.where(is_left, p_l / ((gamma - 1) * rho_l), p_r / ((gamma - 1) * rho_r))
     return Simulation(
         pos, None, mass, u, boxsize=boxsize, origin=origin, kernel=kernel, gamma=gamma, **scheme
     )
+
+
+def _sod_strip(n: int, width: int) -> np.ndarray:
+    """The 2D Sod tube's lattices: left sites ``((i + 1/2) dx, (j + 1/2) dx)`` for ``-n <= i <
+    0``; right, the sites with i and j even and ``i + j`` a multiple of 4 (one in eight), moved
+    by ``dx / 2`` along x so that the gaps across x = 0 and x = +-1 are 1.5 dx."""
+    if width % 4:
+        raise ValueError(f"width: must be a multiple of 4 in 2D, got {width}")
+    dx = 1.0 / n
+    i, j = np.meshgrid(np.arange(-n, 0), np.arange(width), indexing="ij")
+    left = np.stack([(i + 0.5) * dx, (j + 0.5) * dx], axis=-1).reshape(-1, 2)
+    i, j = np.meshgrid(np.arange(0, n, 2), np.arange(0, width, 2), indexing="ij")
+    keep = (i + j) % 4 == 0
+    right = np.stack([(i[keep] + 1.0) * dx, (j[keep] + 0.5) * dx], axis=-1)
+    return np.concatenate([left, right])
 
 
 def _glass_tube(n: int, width: int, side: float) -> tuple[np.ndarray, np.ndarray]:

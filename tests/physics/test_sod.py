@@ -11,6 +11,9 @@
   spline, and gives Wendland C6 L1(rho) = 0.019), with finite fields, exactly conserved mass
   and L1(rho) below ``L1_RHO_TOL_OTHER_KERNELS``.
 
+- 2D: the lattice strip at the library's eta = 2.4, n = 128: L1(rho) <= ``L1_RHO_TOL_2D`` = 0.02
+  (measured 0.0142). 3D: glass cubes (below).
+
 Run with ``pytest -s tests/physics/test_sod.py`` to see the printed errors.
 """
 
@@ -137,6 +140,20 @@ def test_pressure_energy_sod():
 #: The 3D tube on glass cubes at the library's eta = 2.4, n = 32, t = 0.2 (measured 0.0255; the
 #: lattice at its eta = 3.0: 0.0198; at n = 80: 0.0150 against 0.0106).
 L1_RHO_TOL_GLASS_3D = 0.032
+L1_RHO_TOL_2D = 0.02  # n = 128, eta = 2.4, lattice (measured 0.0142)
+
+
+def test_sod_2d_lattice_at_the_default_eta():
+    sim = sphkit.problems.sod(dim=2, n=128)
+    assert sim.scheme["eta"] == 2.4 and len(sim.fields()["mass"]) == 128 * 16 + 128 * 16 // 8
+    sim.run(T_END, progress=False)
+    e = l1_errors(sim.fields(), sim.time)
+    print(f"\n2D Sod, n = 128, eta = 2.4: L1 rho {e['rho']:.4f}, v {e['v']:.4f}")
+    assert e["rho"] <= L1_RHO_TOL_2D
+    with pytest.raises(ValueError, match="width"):
+        sphkit.problems.sod(dim=2, n=128, width=18)
+    with pytest.raises(ValueError, match="start"):
+        sphkit.problems.sod(dim=2, start="glass")
 
 
 def test_sod_3d_from_glasses():

@@ -72,9 +72,14 @@ PROBLEM_ARGS = {
         "start": Param(str, "lattice", "particles on a lattice or a glass", choices=_STARTS),
     },
     "sod": {
-        "dim": Param(int, 1, "dimension (1 or 3)", choices=(1, 3)),
+        "dim": Param(int, 1, "dimension (1, 2 or 3)", choices=(1, 2, 3)),
         "n": Param(int, 800, "particles per unit length on the dense side", minimum=8),
-        "width": Param(int, 16, "3D slab width in dense spacings (even)", minimum=2),
+        "width": Param(
+            int,
+            16,
+            "2D strip / 3D slab width in dense spacings (2D: a multiple of 4; 3D: even)",
+            minimum=2,
+        ),
         "start": Param(
             str, "lattice", "particles on a lattice or (3D) glass cubes", choices=_STARTS
         ),
