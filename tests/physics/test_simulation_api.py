@@ -300,7 +300,7 @@ def test_t_end_before_current_time():
 
 def test_problem_arguments():
     with pytest.raises(ValueError, match=r"^dim:"):
-        sphkit.problems.sod(dim=2)
+        sphkit.problems.sod(dim=4)
     with pytest.raises(ValueError, match=r"^n:"):
         sphkit.problems.sod(n=101)
     with pytest.raises(ValueError, match=r"^dim:"):
