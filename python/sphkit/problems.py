@@ -341,15 +341,14 @@ def _kh_lattice(n: int, samples: int = 100_001) -> tuple[np.ndarray, float]:
     y = 1/2 (the profile is symmetric), so the row count is even and the stagger wraps.
     Returns the positions and the (equal) particle mass, which makes the total exactly 3/2."""
     grid = np.linspace(0.0, 0.5, samples)
-    rho = exact.kh_density(grid)
     cumulative = _kh_cumulative_mass(grid)
     half = cumulative[-1]
     m0 = 1.0 / n**2
     counts, below = [], 0.0
     while True:
         # a hexagonal row: spacing dx = sqrt(2 m / (sqrt(3) rho)) in x, sqrt(3) dx / 2 in y
-        count = int(round(n * np.sqrt(np.sqrt(3.0) / 2.0 * np.interp(
-            np.interp(below, cumulative, grid), grid, rho))))  # fmt: skip
+        rho = exact.kh_density(np.interp(below, cumulative, grid))
+        count = int(round(n * np.sqrt(np.sqrt(3.0) / 2.0 * rho)))
         if below + 0.5 * count * m0 > half:
             break
         counts.append(count)

@@ -18,11 +18,11 @@ printed (``pytest -s``).
   unsettled one's).
 - Kelvin-Helmholtz, n = 32: the set-up of both starts (mass of the profile, the seed's mode
   amplitude M(0) = 0.01, the density profile with the quintic at eta = 3.0: L1 0.008 from the
-  lattice, 0.031 from the glass)
-  and a short run that stays finite and conserves energy (and momentum: to 1e-4 with the
-  default individual steps, to round-off with global ones); n = ``KH_N`` = 64 (the problem's
-  defaults: lattice start, Wendland C4 at eta = 5.0, no conductivity) to t = 0.8: M / M_linear
-  within ``KH_GROWTH_TOL`` = 0.05 of 1 at t = 0.6 and 0.8.
+  lattice, 0.031 from the glass) and a short run that stays finite and conserves energy (and
+  momentum: to 1e-4 with the default individual steps, to round-off with global ones);
+  n = ``KH_N`` = 64 (the problem's defaults: lattice start, Wendland C4 at eta = 5.0, no
+  conductivity) to t = 0.8: M / M_linear within ``KH_GROWTH_TOL`` = 0.05 of 1 at t = 0.6 and
+  0.8 (measured 0.985 / 0.991).
 """
 
 import functools
