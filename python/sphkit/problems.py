@@ -1,6 +1,6 @@
 """Standard test problems, each returning a ready :class:`sphkit.Simulation`.
 
-- :func:`sod`: the Sod (1978) shock tube, in 1D or as a 3D lattice slab;
+- :func:`sod`: the Sod (1978) shock tube in 1D, as a 2D strip or as a 3D slab;
 - :func:`sedov`: the Sedov-Taylor point explosion in 2D or 3D;
 - :func:`gresho`: the Gresho-Chan vortex (2D);
 - :func:`kelvin_helmholtz`: the McNally, Lyra & Passy (2012) Kelvin-Helmholtz instability (2D);
@@ -83,16 +83,21 @@ def sod(
     library's ``eta = 2.4``: L1(rho) = 0.0142 at n = 128, 0.0109 at n = 256 (``width`` 16; 0.0109
     at eta = 3.0 and n = 128, width 32).
 
-    ``dim = 3``: cubic lattices (spacing 1/n left, 2/n right) in a slab ``width / n`` wide and
-    periodic across. The rarefaction stretches the lattice 2.3 times along x only; with the
-    default 58 neighbours the kernel then spans barely one lattice plane along x and the plateau
-    behind the rarefaction comes out 20 % too dense (L1(rho) = 0.031 at n = 60). So the 3D tube
-    defaults to ``eta = 3.0`` (113 neighbours): L1(rho) = 0.012 at n = 60. Pass ``eta`` to
-    override. ``start = "glass"`` (3D) fills each side with copies of a periodic glass cube of
+    ``dim = 3``: face-centred cubic lattices (four sites per cell, about n^3 per unit volume on
+    the left; cells twice as large on the right) in a slab ``width / n`` wide and periodic
+    across, at the library's ``eta = 2.4`` (58 neighbours). The rarefaction stretches the gas
+    2.3 times along x; a simple cubic lattice's planes across x (1 / n apart) then stand
+    farther apart than the kernel resolves, and at eta = 2.4 the plateau behind the
+    rarefaction comes out 18 % too dense. The FCC's planes are half a cell (0.7 / n) apart,
+    and its cells start squeezed along x to :data:`SOD_FCC_SQUEEZE` of their side across, so
+    that the stretched lattice is less anisotropic. Each axis holds an even number of whole
+    cells (the cells' sides are rounded to fit; the mass per particle makes the densities
+    exact). t = 0.2, L1(rho) at n = 48 / 64 / 80 / 128: 0.0138 / 0.0104 / 0.0094 / 0.0074
+    (simple cubic lattice at eta = 2.4, n = 48 / 64: 0.030 / 0.0298; at eta = 3.0, 113
+    neighbours, n = 48 / 64 / 80: 0.0153 / 0.0127 / 0.0105; glass at eta = 2.4: 0.0214 / 0.0178
+    / 0.0153). ``start = "glass"`` (3D) fills each side with copies of a periodic glass cube of
     ``width`` (left) or ``width / 2`` (right) particles per side (``n`` a multiple of
-    ``width``) and keeps the library's ``eta = 2.4``: no lattice to stretch, so the default
-    neighbour number works, though the lattice at ``eta = 3.0`` is still closer to the exact
-    solution (n = 48, t = 0.2: L1(rho) 0.021 glass, 0.015 lattice; lattice at eta = 2.4: 0.030).
+    ``width``).
     """
     if dim not in (1, 2, 3):
         raise ValueError(f"dim: the Sod problem is set up in 1, 2 or 3 dimensions, got {dim}")
@@ -118,20 +123,19 @@ def sod(
         mass = rho_l * dx**2
         boxsize, origin = [2.0, width * dx], [-1.0, 0.0]
     else:
-        if width % 2:
-            raise ValueError(f"width: must be even in 3D, got {width}")
-        side = width * dx
-        yl = _lattice_1d(0.0, side, dx)
-        yr = _lattice_1d(0.0, side, dx * ratio)
-        left = np.stack(np.meshgrid(xl, yl, yl, indexing="ij"), -1).reshape(-1, 3)
-        right = np.stack(np.meshgrid(xr, yr, yr, indexing="ij"), -1).reshape(-1, 3)
         if start == "glass":
+            if width % 2:
+                raise ValueError(f"width: must be even in 3D, got {width}")
+            side = width * dx
             left, right = _glass_tube(n, width, side)
+            mass = rho_l * dx**3
+        else:
+            left, right, side = _fcc_tube(n, width)
+            mass = rho_l * side**2 / len(left)
         pos = np.concatenate([left, right])
-        mass = rho_l * dx**3
         boxsize, origin = [2.0, side, side], [-1.0, 0.0, 0.0]
-    # resolution defaults of the two tubes (measured, n = 800 in 1D, n = 60 in 3D; see above)
-    scheme.setdefault("eta", 2.0 if dim == 1 else 3.0 if dim == 3 and start == "lattice" else 2.4)
+    # the 1D tube's resolution default (measured at n = 800; see above)
+    scheme.setdefault("eta", 2.0 if dim == 1 else 2.4)
     is_left = pos[:, 0] < 0
     gamma = scheme.pop("gamma", SOD_GAMMA)
     u = np.where(is_left, p_l / ((gamma - 1) * rho_l), p_r / ((gamma - 1) * rho_r))
@@ -153,6 +157,42 @@ def _sod_strip(n: int, width: int) -> np.ndarray:
     keep = (i + j) % 4 == 0
     right = np.stack([(i[keep] + 1.0) * dx, (j[keep] + 0.5) * dx], axis=-1)
     return np.concatenate([left, right])
+
+
+#: The 3D Sod lattice's cells along x as a fraction of their side across: the rarefaction
+#: stretches the gas 2.3 times along x, and a lattice squeezed a little along x at the start
+#: is less anisotropic behind it. L1(rho) at t = 0.2 and n = 48 / 64 / 80 / 128 with cube
+#: cells: 0.0160 / 0.0140 / 0.0131 / 0.0092; squeezed to 0.88: 0.0137 / 0.0105 / 0.0095 / 0.0077;
+#: to 0.82 (n = 64): 0.0131; to 0.68 (n = 64): 0.0180.
+SOD_FCC_SQUEEZE = 0.88
+
+#: The face-centred cubic cell's four sites, in units of the cell side.
+FCC_BASIS = np.array([[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]])
+
+
+def _fcc_block(cells: tuple[int, int], cell: tuple[float, float], x0: float) -> np.ndarray:
+    """FCC sites in ``cells[0]`` cells along x (side ``cell[0]``) from ``x0`` and ``cells[1]``
+    cells along y and z (side ``cell[1]``), a quarter cell in from each face."""
+    i, j, k = np.meshgrid(*(np.arange(c) for c in (cells[0], cells[1], cells[1])), indexing="ij")
+    corners = np.stack([i, j, k], axis=-1).reshape(-1, 1, 3)
+    sites = (corners + FCC_BASIS + 0.25).reshape(-1, 3)
+    return sites * [cell[0], cell[1], cell[1]] + [x0, 0.0, 0.0]
+
+
+def _fcc_tube(n: int, width: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """The 3D Sod tube's lattices: FCC on the left ([-1, 0)) with about n^3 sites per unit
+    volume, its cells squeezed along x to ``SOD_FCC_SQUEEZE`` of their side across, and the
+    same lattice with cells twice as large on the right, so that equal masses give the density
+    ratio 8. Each axis holds an even number of left cells, so the right's doubled cells fit
+    too. Returns the two halves and the slab's side ``width / n``."""
+    side = width / n
+    across_side = (4.0 / SOD_FCC_SQUEEZE) ** (1 / 3) / n  # a_x a_y^2 = 4 / n^3
+    across = 2 * max(1, round(side / across_side / 2))
+    along = 2 * max(1, round(1.0 / (SOD_FCC_SQUEEZE * side / across) / 2))
+    cell = (1.0 / along, side / across)
+    left = _fcc_block((along, across), cell, -1.0)
+    right = _fcc_block((along // 2, across // 2), (2 * cell[0], 2 * cell[1]), 0.0)
+    return left, right, side
 
 
 def _glass_tube(n: int, width: int, side: float) -> tuple[np.ndarray, np.ndarray]:

@@ -137,9 +137,12 @@ def test_pressure_energy_sod():
     assert energy < 1e-5
 
 
-#: The 3D tube on glass cubes at the library's eta = 2.4, n = 32, t = 0.2 (measured 0.0255; the
-#: lattice at its eta = 3.0: 0.0198; at n = 80: 0.0150 against 0.0106).
+#: The 3D tube on glass cubes at the library's eta = 2.4, n = 32, t = 0.2 (measured 0.0255; at
+#: n = 80: 0.0153 against the FCC lattice's 0.0094).
 L1_RHO_TOL_GLASS_3D = 0.032
+#: The 3D tube's default FCC lattice at eta = 2.4, n = 48 (measured 0.0138; the simple cubic
+#: lattice at eta 2.4: 0.030, at eta 3.0: 0.0153).
+L1_RHO_TOL_3D = 0.018
 L1_RHO_TOL_2D = 0.02  # n = 128, eta = 2.4, lattice (measured 0.0142)
 
 
@@ -154,6 +157,21 @@ def test_sod_2d_lattice_at_the_default_eta():
         sphkit.problems.sod(dim=2, n=128, width=18)
     with pytest.raises(ValueError, match="start"):
         sphkit.problems.sod(dim=2, start="glass")
+
+
+def test_sod_3d_lattice_at_the_default_eta():
+    sim = sphkit.problems.sod(dim=3, n=48)
+    f = sim.fields()
+    # FCC: 34 x 10 x 10 cells of 4 on the left, 17 x 5 x 5 on the right
+    assert sim.scheme["eta"] == 2.4 and len(f["mass"]) == 4 * (34 * 10**2 + 17 * 5**2)
+    left, side = f["pos"][:, 0] < 0, sim.boxsize[1]
+    # the mean densities of the two halves (unit length each) are exactly 1 and 0.125
+    assert np.isclose(f["mass"][left].sum(), side**2) and sim.boxsize[2] == side
+    assert np.isclose(f["mass"][~left].sum(), 0.125 * side**2)
+    sim.run(T_END, progress=False)
+    e = l1_errors(sim.fields(), sim.time)
+    print(f"\n3D Sod, FCC lattice, n = 48, eta = 2.4: L1 rho {e['rho']:.4f}, v {e['v']:.4f}")
+    assert e["rho"] <= L1_RHO_TOL_3D
 
 
 def test_sod_3d_from_glasses():
