@@ -65,6 +65,21 @@ def gresho(n: int, out: Path, quiet: bool) -> None:
     print(f"wrote {save_png(fig, out / f'gresho_{n}.png')}")
 
 
+def _shock_radius(r: np.ndarray, v_r: np.ndarray, rs: float, bins: int = 160) -> float:
+    """The outermost radius where the binned radial velocity (``bins`` bins over ``2 rs``) rises
+    through -1/2, half-way from the inflow's -1 to the shocked gas at rest, linearly
+    interpolated between bin centres."""
+    edges = np.linspace(0.0, 2.0 * rs, bins + 1)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    idx = np.digitize(r, edges) - 1
+    ok = (idx >= 0) & (idx < bins)
+    counts = np.maximum(np.bincount(idx[ok], None, bins), 1)
+    excess = np.bincount(idx[ok], v_r[ok], bins) / counts + 0.5
+    k = np.nonzero(excess > 0)[0].max()
+    a, b = excess[k], excess[k + 1]
+    return float(centres[k] + (centres[k + 1] - centres[k]) * a / (a - b))
+
+
 def noh(n: int, out: Path, quiet: bool, dim: int = 2) -> None:
     sim = sphkit.problems.noh(dim, n)
     wall = _timed_run(sim, 0.6, quiet)
@@ -76,9 +91,11 @@ def noh(n: int, out: Path, quiet: bool, dim: int = 2) -> None:
     core = f["rho"][r < 0.15 * rs].mean() / post
     total = sim.diagnostics()["total"]
     energy = np.max(np.abs(total - total[0])) / total[0]
+    radius = _shock_radius(r, (f["vel"] * f["pos"]).sum(1) / np.maximum(r, 1e-300), rs)
     print(
         f"Noh {dim}D n = {n}, t = 0.6: plateau {plateau:.3f} x {post:g}, "
-        f"core {core:.3f} x {post:g}, energy {energy:.1e}"
+        f"core {core:.3f} x {post:g}, shock (v_r = -1/2) at {radius:.4f} "
+        f"({radius / rs - 1:+.2%} of t/3), energy {energy:.1e}"
     )
     print(f"{sim.steps} steps, {wall:.0f} s wall")
     plt = _pyplot()
