@@ -103,18 +103,19 @@ def sod(
         raise ValueError(f"dim: the Sod problem is set up in 1, 2 or 3 dimensions, got {dim}")
     if start not in ("lattice", "glass") or (start == "glass" and dim != 3):
         raise ValueError(f'start: must be "lattice", or "glass" in 3D, got {start!r}')
-    # equal-mass particles: the right-hand lattice spacing is 8 (1D), 2 sqrt(2) (2D, in steps
-    # of 2 along x) or 2 (3D) times the left's
-    step = 8 if dim == 1 else 4 if dim == 2 else 2
+    # equal-mass particles: the right-hand lattice spacing is 8 (1D) or 2 sqrt(2) (2D, in
+    # steps of 2 along x) times the left's; the 3D lattices' cells are fitted to any n
+    step = {1: 8, 2: 4, 3: 1}[dim]
     if int(n) < 8 or int(n) % step:
-        raise ValueError(f"n: must be a multiple of {step} and >= 8 in {dim}D, got {n}")
+        multiple = f" and a multiple of {step}" if step > 1 else ""
+        raise ValueError(f"n: must be >= 8{multiple} in {dim}D, got {n}")
     n = int(n)
     (rho_l, _, p_l), (rho_r, _, p_r) = SOD_LEFT, SOD_RIGHT
     dx = 1.0 / n
-    ratio = (rho_l / rho_r) ** (1.0 / dim)  # spacing ratio of equal-mass particles: 8 or 2
-    xl = _lattice_1d(-1.0, 0.0, dx)
-    xr = _lattice_1d(0.0, 1.0, dx * ratio)
     if dim == 1:
+        ratio = rho_l / rho_r  # spacing ratio of equal-mass particles
+        xl = _lattice_1d(-1.0, 0.0, dx)
+        xr = _lattice_1d(0.0, 1.0, dx * ratio)
         pos = np.concatenate([xl, xr])[:, None]
         mass = rho_l * dx
         boxsize, origin = [2.0], [-1.0]
@@ -161,9 +162,10 @@ def _sod_strip(n: int, width: int) -> np.ndarray:
 
 #: The 3D Sod lattice's cells along x as a fraction of their side across: the rarefaction
 #: stretches the gas 2.3 times along x, and a lattice squeezed a little along x at the start
-#: is less anisotropic behind it. L1(rho) at t = 0.2 and n = 48 / 64 / 80 / 128 with cube
-#: cells: 0.0160 / 0.0140 / 0.0131 / 0.0092; squeezed to 0.88: 0.0137 / 0.0105 / 0.0095 / 0.0077;
-#: to 0.82 (n = 64): 0.0131; to 0.68 (n = 64): 0.0180.
+#: is less anisotropic behind it. L1(rho) at t = 0.2 and n = 48 / 64 / 80 / 128 with (near)
+#: cube cells: 0.0160 / 0.0140 / 0.0131 / 0.0092; with these cells (0.88): 0.0138 / 0.0104 /
+#: 0.0094 / 0.0074. At n = 64, squeezed to 0.82: 0.0131; to 0.68: 0.0180; stretched to 1.19:
+#: 0.0224.
 SOD_FCC_SQUEEZE = 0.88
 
 #: The face-centred cubic cell's four sites, in units of the cell side.
