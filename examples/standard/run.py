@@ -65,16 +65,13 @@ def gresho(n: int, out: Path, quiet: bool) -> None:
     print(f"wrote {save_png(fig, out / f'gresho_{n}.png')}")
 
 
-def _shock_radius(r: np.ndarray, v_r: np.ndarray, rs: float, bins: int = 160) -> float:
-    """The outermost radius where the binned radial velocity (``bins`` bins over ``2 rs``) rises
-    through -1/2, half-way from the inflow's -1 to the shocked gas at rest, linearly
+def _shock_radius(pos: np.ndarray, v_r: np.ndarray, rs: float, bins: int = 160) -> float:
+    """The outermost radius where the radial velocity's profile (``bins`` bins over ``2 rs``)
+    rises through -1/2, half-way from the inflow's -1 to the shocked gas at rest, linearly
     interpolated between bin centres."""
     edges = np.linspace(0.0, 2.0 * rs, bins + 1)
-    centres = 0.5 * (edges[1:] + edges[:-1])
-    idx = np.digitize(r, edges) - 1
-    ok = (idx >= 0) & (idx < bins)
-    counts = np.maximum(np.bincount(idx[ok], None, bins), 1)
-    excess = np.bincount(idx[ok], v_r[ok], bins) / counts + 0.5
+    centres, mean, _ = sphkit.analysis.radial_profile(pos, v_r, np.zeros(pos.shape[1]), edges)
+    excess = mean + 0.5
     k = np.nonzero(excess > 0)[0].max()
     a, b = excess[k], excess[k + 1]
     return float(centres[k] + (centres[k + 1] - centres[k]) * a / (a - b))
@@ -91,7 +88,8 @@ def noh(n: int, out: Path, quiet: bool, dim: int = 2) -> None:
     core = f["rho"][r < 0.15 * rs].mean() / post
     total = sim.diagnostics()["total"]
     energy = np.max(np.abs(total - total[0])) / total[0]
-    radius = _shock_radius(r, (f["vel"] * f["pos"]).sum(1) / np.maximum(r, 1e-300), rs)
+    v_r = (f["vel"] * f["pos"]).sum(1) / np.maximum(r, 1e-300)
+    radius = _shock_radius(f["pos"], v_r, rs)
     print(
         f"Noh {dim}D n = {n}, t = 0.6: plateau {plateau:.3f} x {post:g}, "
         f"core {core:.3f} x {post:g}, shock (v_r = -1/2) at {radius:.4f} "

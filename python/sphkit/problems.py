@@ -91,8 +91,10 @@ def sod(
     rarefaction comes out 18 % too dense. The FCC's planes are half a cell (0.7 / n) apart,
     and its cells start squeezed along x to :data:`SOD_FCC_SQUEEZE` of their side across, so
     that the stretched lattice is less anisotropic. Each axis holds an even number of whole
-    cells (the cells' sides are rounded to fit; the mass per particle makes the densities
-    exact). t = 0.2, L1(rho) at n = 48 / 64 / 80 / 128: 0.0138 / 0.0104 / 0.0094 / 0.0074
+    cells (the cells' sides are rounded to fit, the squeeze kept; the mass per particle makes
+    the densities exact): at ``width = 16`` the slab is 10 cells across, and the left holds
+    9-12 % more particles per unit volume than n^3 at n = 48 ... 128 (3-4 % per unit length).
+    t = 0.2, L1(rho) at n = 48 / 64 / 80 / 128: 0.0138 / 0.0104 / 0.0094 / 0.0074
     (simple cubic lattice at eta = 2.4, n = 48 / 64: 0.030 / 0.0298; at eta = 3.0, 113
     neighbours, n = 48 / 64 / 80: 0.0153 / 0.0127 / 0.0105; glass at eta = 2.4: 0.0214 / 0.0178
     / 0.0153). ``start = "glass"`` (3D) fills each side with copies of a periodic glass cube of

@@ -168,6 +168,8 @@ def test_sod_3d_lattice_at_the_default_eta():
     # the mean densities of the two halves (unit length each) are exactly 1 and 0.125
     assert np.isclose(f["mass"][left].sum(), side**2) and sim.boxsize[2] == side
     assert np.isclose(f["mass"][~left].sum(), 0.125 * side**2)
+    # about n^3 particles per unit volume on the left (the cells rounded to fit: 1.107 n^3)
+    assert 1.0 <= left.sum() / side**2 / 48**3 <= 1.15
     sim.run(T_END, progress=False)
     e = l1_errors(sim.fields(), sim.time)
     print(f"\n3D Sod, FCC lattice, n = 48, eta = 2.4: L1 rho {e['rho']:.4f}, v {e['v']:.4f}")
