@@ -10,7 +10,9 @@ Run it with the peers installed (``./dev bench density`` installs them into .ven
 Point sets: those of ``benches/knn.py`` (seed 42): ``uniform`` in the unit cube (open
 boundaries) and ``plummer`` (a = 1, truncated at 20 a); every particle has mass 1 / N.
 
-What each code computes, from the positions (tree build included):
+What each code computes, from the positions (tree build included; sphkit keeps the tree of its
+last call for the next call on the same positions, so the kept tree is dropped before each
+sphkit run, and the second call of the two-call workflow uses the first's tree):
 
 - sphkit, given h (the two-call workflow): ``h = sphkit.smoothing_length(pos, k=32)``, then
   ``sphkit.density(pos, mass, h=h)``; each call timed (``time_s``: ``sphkit_smoothing_length``,
@@ -59,10 +61,13 @@ K = 32
 BLOCK = 100_000
 
 
-def best_time(fn, repeats: int):
-    """(best wall time in seconds, last result) of ``repeats`` calls of ``fn``."""
+def best_time(fn, repeats: int, setup=None):
+    """(best wall time in seconds, last result) of ``repeats`` calls of ``fn``, each after
+    ``setup()`` (not timed) where given."""
     best, out = float("inf"), None
     for _ in range(repeats):
+        if setup is not None:
+            setup()
         t0 = time.perf_counter()
         out = fn()
         best = min(best, time.perf_counter() - t0)
@@ -81,6 +86,7 @@ def run_sphkit_given_h(pos, mass):
     density with that h given; (seconds of each call, rho)."""
     import sphkit
 
+    sphkit.sph.drop_cached_tree()  # the pair starts from nothing; the second call reuses the tree
     t0 = time.perf_counter()
     h = sphkit.smoothing_length(pos, k=K)
     t1 = time.perf_counter()
@@ -149,7 +155,10 @@ def versions() -> dict:
 def run_case(dist: str, n: int, repeats: int) -> dict:
     pos = POINTS[dist](n)
     mass = np.full(n, 1.0 / n)
-    t_sphkit, (rho_s, h_s) = best_time(lambda: run_sphkit(pos, mass), repeats)
+    import sphkit
+
+    drop = sphkit.sph.drop_cached_tree
+    t_sphkit, (rho_s, h_s) = best_time(lambda: run_sphkit(pos, mass), repeats, setup=drop)
     calls = [run_sphkit_given_h(pos, mass) for _ in range(repeats)]
     t_h, t_given = (min(c[0][k] for c in calls) for k in (0, 1))
     rho_given = calls[-1][1]

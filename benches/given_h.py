@@ -10,8 +10,10 @@ Point sets: those of ``benches/knn.py`` (seed 42), masses 1 / N, cubic spline, k
 periodic case is the uniform set in the unit box ``[0, 1)^3`` (``boxsize=1.0``); the Plummer
 sphere is open only.
 
-For each estimator both paths compute the same thing from the positions (tree build included,
-and the density ``rho`` passed in, so that neither path re-computes it):
+For each estimator both paths compute the same thing from the positions, tree build included
+(sphkit keeps the tree of its last call for the next call on the same positions: the kept tree
+is dropped before each timed call), and the density ``rho`` passed in, so that neither path
+re-computes it:
 
 - ``density``: ``density(pos, m, h=h)`` against ``density(pos, m, k=32)``;
 - ``interpolate``: ``interpolate(pos, m, f, h=h, rho=rho)`` against ``(..., k=32, rho=rho)``;
@@ -47,9 +49,13 @@ ESTIMATORS = ("density", "interpolate", "gradient", "divergence", "curl")
 
 
 def timed(fn, repeats: int):
-    """(best wall seconds, CPU seconds of that run, last result) of ``repeats`` calls."""
+    """(best wall seconds, CPU seconds of that run, last result) of ``repeats`` calls, each
+    from no kept tree (so that each builds its own)."""
+    import sphkit
+
     best, cpu, out = float("inf"), 0.0, None
     for _ in range(repeats):
+        sphkit.sph.drop_cached_tree()
         t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
         wall = time.perf_counter() - t0

@@ -627,6 +627,38 @@ def test_one_thread_and_all_threads_agree():
         assert np.array_equal(a, b)
 
 
+def test_the_kept_tree_gives_a_fresh_trees_bits_and_never_a_stale_answer():
+    # consecutive calls on the same positions share one kd-tree (sphkit.sph.drop_cached_tree)
+    rng = np.random.default_rng(11)
+    pos = rng.random((3000, 3))
+    mass = rng.uniform(0.5, 1.5, len(pos))
+
+    def fresh(fn, *args, **kw):
+        sphkit.sph.drop_cached_tree()
+        return fn(*args, **kw)
+
+    h = fresh(sphkit.smoothing_length, pos, k=32)
+    rho_fresh = fresh(sphkit.density, pos, mass, h=h)
+    sphkit.sph.drop_cached_tree()
+    assert np.array_equal(sphkit.smoothing_length(pos, k=32), h)
+    assert np.array_equal(sphkit.density(pos, mass, h=h), rho_fresh)  # on the kept tree
+    assert np.array_equal(sphkit.density(pos.copy(), mass, h=h), rho_fresh)
+    # an array changed in place by one ulp in one coordinate: a new tree, the new answer
+    pos[1234, 2] = np.nextafter(pos[1234, 2], 2.0)
+    moved = sphkit.density(pos, mass, k=32)
+    assert np.array_equal(moved, fresh(sphkit.density, pos, mass, k=32))
+    # the same points in another order (another tree, so other roundings), or in a periodic
+    # box: their own answers
+    order = rng.permutation(len(pos))
+    np.testing.assert_allclose(
+        sphkit.density(pos[order], mass[order], k=32), moved[order], rtol=1e-13
+    )
+    periodic = sphkit.density(pos, mass, k=32, boxsize=1.0)
+    assert np.array_equal(periodic, fresh(sphkit.density, pos, mass, k=32, boxsize=1.0))
+    assert not np.array_equal(periodic, moved)
+    sphkit.sph.drop_cached_tree()
+
+
 @pytest.fixture(scope="module")
 def small():
     rng = np.random.default_rng(5)

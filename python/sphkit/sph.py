@@ -4,6 +4,7 @@ Conventions (see :mod:`sphkit.kernels`): ``h`` is the kernel's support radius; s
 the neighbours inside particle i's own support, ``W_ij = W(|x_i - x_j|, h_i)``, and
 ``grad_i W_ij = dW/dr (x_i - x_j) / r``. Every function takes ``boxsize`` for periodic boxes
 (scipy's semantics: particles in ``[0, L)``) and ``workers`` for threads (-1 or None = all).
+Consecutive calls on the same positions share one kd-tree (see :func:`drop_cached_tree`).
 """
 
 from __future__ import annotations
@@ -28,6 +29,19 @@ DEFAULT_ETA = {
     "quintic": 3.0,  # 113 (Phantom's hfact = 1.0 with support 3h)
     "gaussian": 1.0,  # h is the width; 113 inside the 3h truncation
 }
+
+
+def drop_cached_tree() -> None:
+    """Free the kd-tree kept from the last call of this module's functions.
+
+    Every function here builds a kd-tree of ``pos``; the last one is kept, and the next call
+    whose positions are bit for bit the same (same order, same ``boxsize``) uses it instead of
+    building another: ``h = smoothing_length(pos, k=32)`` then ``density(pos, m, h=h)`` builds
+    one tree. Every coordinate is compared, so a changed array is never answered from a stale
+    tree, and the results are those of a fresh tree bit for bit. The kept tree holds about 60
+    bytes per particle in 3D (60 MB for 1e6); this frees it.
+    """
+    _core.drop_cached_tree()
 
 
 def neighbour_number(eta: float, dim: int) -> float:

@@ -64,14 +64,43 @@ pub fn density_sum<K: Kernel, const D: usize>(
     mass: &[f64],
     h: &[f64],
 ) -> Vec<f64> {
-    gather(
-        tree,
+    let chunks = tree.within_each_own_leaf(
         |i| K::SUPPORT * h[i],
-        1,
+        LEAVES_PER_TASK,
+        Vec::new,
         #[inline(always)]
-        |i, p, out| out[0] += mass[p.j] * K::w::<D>(p.r, h[i]),
-        |_, _| {},
-    )
+        |out: &mut Vec<f64>, i, near: &[(f64, u32)]| {
+            out.push(density_row::<K, D>(near, mass, h[i]))
+        },
+    );
+    chunks.concat()
+}
+
+// rho_i = sigma h_i^-d sum_j m_j f(r_ij / h_i)
+/// One particle's density from its candidates `(r^2, j)`: four partial sums, one per lane, so
+/// that the loop vectorises (the order of the terms depends only on the candidates' order).
+#[inline(always)]
+fn density_row<K: Kernel, const D: usize>(near: &[(f64, u32)], mass: &[f64], h: f64) -> f64 {
+    const L: usize = 4;
+    let support = K::SUPPORT * h;
+    let mut acc = [0.0f64; L];
+    let mut term = |t: usize, (d2, j): (f64, u32)| {
+        let r = d2.sqrt();
+        let m = if r < support { mass[j as usize] } else { 0.0 };
+        acc[t] += m * K::f(r / h, D);
+    };
+    let chunks = near.chunks_exact(L);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for t in 0..L {
+            term(t, c[t]);
+        }
+    }
+    for (t, &e) in tail.iter().enumerate() {
+        term(t, e);
+    }
+    let total = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    K::sigma(D) * (1.0 / h).powi(D as i32) * total
 }
 
 /// `A_i = sum_j m_j / rho_j A_j W(r_ij, h_i)` for a field of `c` components (lecture notes).

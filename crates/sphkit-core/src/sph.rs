@@ -1,4 +1,5 @@
-//! Caller-order front end of the SPH estimates: each function builds a kd-tree, puts the inputs
+//! Caller-order front end of the SPH estimates: each function builds a kd-tree (or reuses the
+//! previous call's, on the same points: [`crate::tree::reuse`]), puts the inputs
 //! in tree order, runs the sums of [`crate::density`] / [`crate::smoothing`], and returns the
 //! results in the caller's order.
 
@@ -9,7 +10,9 @@ use crate::particles::{
     check_field, check_support_in_box, masses_in_tree_order, to_caller_order, to_tree_order, Mass,
 };
 use crate::smoothing::{self, HRhoOptions};
+use crate::tree::reuse::shared_tree;
 use crate::tree::{KdTree, DEFAULT_LEAFSIZE};
+use std::sync::Arc;
 
 /// Where smoothing lengths come from.
 #[derive(Debug, Clone, Copy)]
@@ -22,7 +25,7 @@ pub enum Smoothing<'a> {
 
 /// Particles in a tree with masses and smoothing lengths in tree order.
 struct Prepared<const D: usize> {
-    tree: KdTree<D>,
+    tree: Arc<KdTree<D>>,
     mass: Vec<f64>,
     h: Vec<f64>,
 }
@@ -33,7 +36,7 @@ fn prepare<const D: usize>(
     smoothing: Smoothing<'_>,
     boxsize: Option<[f64; D]>,
 ) -> Result<Prepared<D>> {
-    let tree = KdTree::new(pos, boxsize, DEFAULT_LEAFSIZE).map_err(rename_points)?;
+    let tree = tree_of(pos, boxsize)?;
     let mass = masses_in_tree_order(&tree, mass)?;
     let h = match smoothing {
         Smoothing::Given(h) => {
@@ -43,6 +46,12 @@ fn prepare<const D: usize>(
         Smoothing::Nearest(k) => smoothing::knn_smoothing_length(&tree, k)?,
     };
     Ok(Prepared { tree, mass, h })
+}
+
+/// The tree of `pos`: the one the previous call built where it holds exactly these points
+/// ([`crate::tree::reuse`]), else a new one.
+fn tree_of<const D: usize>(pos: &[[f64; D]], boxsize: Option<[f64; D]>) -> Result<Arc<KdTree<D>>> {
+    shared_tree(pos, boxsize, DEFAULT_LEAFSIZE).map_err(rename_points)
 }
 
 /// Errors about the tree's points are about the user's `pos`.
@@ -78,7 +87,7 @@ pub fn density<const D: usize>(
     with_kernel!(kernel, K => {
         // fast path: with the kNN rule and a compact kernel the k neighbours are all there is
         if let (Smoothing::Nearest(k), 1.0) = (smoothing, K::SUPPORT) {
-            let tree = KdTree::new(pos, boxsize, DEFAULT_LEAFSIZE).map_err(rename_points)?;
+            let tree = tree_of(pos, boxsize)?;
             let mass = masses_in_tree_order(&tree, mass)?;
             let (h, rho) = smoothing::knn_density::<K, D>(&tree, k, &mass)?;
             check_support_in_box(&tree, &h, K::SUPPORT)?;
@@ -97,7 +106,7 @@ pub fn smoothing_length_knn<const D: usize>(
     k: usize,
     boxsize: Option<[f64; D]>,
 ) -> Result<Vec<f64>> {
-    let tree = KdTree::new(pos, boxsize, DEFAULT_LEAFSIZE).map_err(rename_points)?;
+    let tree = tree_of(pos, boxsize)?;
     let h = smoothing::knn_smoothing_length(&tree, k)?;
     Ok(to_caller_order(&tree, &h, 1))
 }
@@ -127,7 +136,7 @@ pub fn smoothing_length_iterate<const D: usize>(
     boxsize: Option<[f64; D]>,
 ) -> Result<HRhoResult> {
     opts.check()?;
-    let tree = KdTree::new(pos, boxsize, DEFAULT_LEAFSIZE).map_err(rename_points)?;
+    let tree = tree_of(pos, boxsize)?;
     let mass = masses_in_tree_order(&tree, mass)?;
     let h0 = match h0 {
         Some(h) => {

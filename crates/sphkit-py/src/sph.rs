@@ -18,7 +18,14 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(smoothing_length_knn, m)?)?;
     m.add_function(wrap_pyfunction!(smoothing_length_iterate, m)?)?;
     m.add_function(wrap_pyfunction!(estimate, m)?)?;
+    m.add_function(wrap_pyfunction!(drop_cached_tree, m)?)?;
     Ok(())
+}
+
+/// Drop the tree kept from the last call (`sphkit_core::tree::reuse`).
+#[pyfunction]
+fn drop_cached_tree() {
+    sphkit_core::tree::reuse::forget();
 }
 
 /// One mass for all (array of length 1) or one per particle.

@@ -523,10 +523,12 @@ impl<const D: usize> KdTree<D> {
                         let mut out = init();
                         let first = self.first_leaf + c * leaves_per_chunk;
                         for leaf in first..(first + leaves_per_chunk).min(self.nodes.len()) {
-                            let mut f = |i, nb: &[(f64, u32)]| row(&mut out, i, nb);
                             with_avx2(
                                 #[inline(always)]
-                                || self.within_batch(metric, &self.leaf_batch(leaf), &radius, g, &mut f),
+                                || {
+                                    let mut f = inline_row(#[inline(always)] |i, nb: &[(f64, u32)]| row(&mut out, i, nb));
+                                    self.within_batch(metric, &self.leaf_batch(leaf), &radius, g, &mut f)
+                                },
                             );
                         }
                         out
@@ -642,6 +644,13 @@ impl<const D: usize> KdTree<D> {
         let len = self.scan(metric, x, &mut s.0, r2);
         &s.0.cand[..len]
     }
+}
+
+/// A row callback, as a closure that its attribute can inline into the caller (attributes on
+/// closures are allowed only in argument position).
+#[inline(always)]
+fn inline_row<F: FnMut(usize, &[(f64, u32)])>(f: F) -> F {
+    f
 }
 
 /// The periodic shifts of candidate leaf `l`, where one serves each axis (`straddle`: the

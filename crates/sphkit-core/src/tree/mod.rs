@@ -19,6 +19,7 @@ pub(crate) use build::bounds as point_bounds;
 mod group;
 mod knn;
 mod knn_group;
+pub mod reuse;
 
 #[cfg(test)]
 mod tests;
