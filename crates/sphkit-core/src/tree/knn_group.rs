@@ -37,6 +37,9 @@ const WIDEST: f64 = 4.0;
 const SPREAD: f64 = 2.0;
 /// And one with more candidate leaves than this.
 const MAX_LEAVES: usize = 192;
+/// Leaves whose points share one collection of candidate leaves in
+/// [`KdTree::within_each_own_leaf`] (a parent's two leaves).
+const GROUP: usize = 2;
 
 /// Where a batch's results go: tree positions from a first one, or a list of query numbers.
 enum Ids<'a> {
@@ -170,6 +173,21 @@ impl<const D: usize> KdTree<D> {
                 },
             )
         });
+    }
+
+    /// The batch of the own points of `count` consecutive leaves from `leaf` (fewer at the
+    /// tree's end), in the box of their boxes.
+    fn leaves_batch(&self, leaf: usize, count: usize) -> Batch<'_, D> {
+        let last = (leaf + count).min(self.nodes.len());
+        let (mut lo, mut hi) = (self.nodes[leaf].lo, self.nodes[leaf].hi);
+        for nd in &self.nodes[leaf + 1..last] {
+            for a in 0..D {
+                lo[a] = lo[a].min(nd.lo[a]);
+                hi[a] = hi[a].max(nd.hi[a]);
+            }
+        }
+        let (start, end) = (self.nodes[leaf].start as usize, self.nodes[last - 1].end as usize);
+        Batch { leaf, lo, hi, points: &self.points[start..end], ids: Ids::From(start) }
     }
 
     /// The batch of a leaf's own points.
@@ -514,6 +532,8 @@ impl<const D: usize> KdTree<D> {
         row: impl Fn(&mut R, usize, &[(f64, u32)]) + Sync,
     ) -> Vec<R> {
         let n_leaves = self.nodes.len() - self.first_leaf;
+        // whole groups per chunk, so that no group straddles two
+        let leaves_per_chunk = leaves_per_chunk.div_ceil(GROUP) * GROUP;
         with_metric!(self, metric => {
             (0..n_leaves.div_ceil(leaves_per_chunk))
                 .into_par_iter()
@@ -522,12 +542,14 @@ impl<const D: usize> KdTree<D> {
                     |g, c| {
                         let mut out = init();
                         let first = self.first_leaf + c * leaves_per_chunk;
-                        for leaf in first..(first + leaves_per_chunk).min(self.nodes.len()) {
+                        let leaves = first..(first + leaves_per_chunk).min(self.nodes.len());
+                        for leaf in leaves.step_by(GROUP) {
                             with_avx2(
                                 #[inline(always)]
                                 || {
                                     let mut f = inline_row(#[inline(always)] |i, nb: &[(f64, u32)]| row(&mut out, i, nb));
-                                    self.within_batch(metric, &self.leaf_batch(leaf), &radius, g, &mut f)
+                                    let batch = self.leaves_batch(leaf, GROUP);
+                                    self.within_batch(metric, &batch, &radius, g, &mut f)
                                 },
                             );
                         }
