@@ -5,6 +5,7 @@
 //! Every function here works in tree order; see [`crate::sph`] for the caller-order front end.
 
 use crate::kernel::Kernel;
+use crate::parallel::by_lanes;
 use crate::particles::Pair;
 use crate::space::Metric;
 use crate::tree::{with_metric, KdTree, DEFAULT_LEAFSIZE};
@@ -84,21 +85,11 @@ fn density_row<K: Kernel, const D: usize>(near: &[(f64, u32)], mass: &[f64], h: 
     const L: usize = 4;
     let support = K::SUPPORT * h;
     let mut acc = [0.0f64; L];
-    let mut term = |t: usize, (d2, j): (f64, u32)| {
+    by_lanes::<_, L>(near, |t, (d2, j)| {
         let r = d2.sqrt();
         let m = if r < support { mass[j as usize] } else { 0.0 };
         acc[t] += m * K::f(r / h, D);
-    };
-    let chunks = near.chunks_exact(L);
-    let tail = chunks.remainder();
-    for c in chunks {
-        for t in 0..L {
-            term(t, c[t]);
-        }
-    }
-    for (t, &e) in tail.iter().enumerate() {
-        term(t, e);
-    }
+    });
     let total = (acc[0] + acc[1]) + (acc[2] + acc[3]);
     K::sigma(D) * (1.0 / h).powi(D as i32) * total
 }

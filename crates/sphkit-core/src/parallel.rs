@@ -17,6 +17,23 @@ pub fn with_workers<R: Send>(workers: Option<usize>, f: impl FnOnce() -> R + Sen
     }
 }
 
+/// `term(lane, item)` for every item in order, `lane` the item's index modulo `L` in chunks of
+/// `L` (the tail from lane 0): per-lane partial sums that vectorise, in an order that depends
+/// only on the items' order.
+#[inline(always)]
+pub fn by_lanes<T: Copy, const L: usize>(items: &[T], mut term: impl FnMut(usize, T)) {
+    let chunks = items.chunks_exact(L);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for t in 0..L {
+            term(t, c[t]);
+        }
+    }
+    for (t, &e) in tail.iter().enumerate() {
+        term(t, e);
+    }
+}
+
 /// A raw pointer that may be shared between threads, for scatter writes to disjoint rows.
 ///
 /// Each user must guarantee that no two threads write the same element.

@@ -10,6 +10,7 @@
 
 use crate::error::{Result, SphError};
 use crate::kernel::Kernel;
+use crate::parallel::by_lanes;
 use crate::tree::KdTree;
 use rayon::prelude::*;
 
@@ -243,7 +244,7 @@ fn sums<K: Kernel, const D: usize>(cache: &[(f64, f64)], h: f64) -> Sums<D> {
     const L: usize = 4;
     let d = D as f64;
     let (mut w, mut dw, mut count) = ([0.0f64; L], [0.0f64; L], [0u32; L]);
-    let mut term = |t: usize, (r, m): (f64, f64)| {
+    by_lanes::<_, L>(cache, |t, (r, m)| {
         let q = r / h;
         let inside = q < K::SUPPORT;
         let m = if inside { m } else { 0.0 };
@@ -251,17 +252,7 @@ fn sums<K: Kernel, const D: usize>(cache: &[(f64, f64)], h: f64) -> Sums<D> {
         w[t] += m * f;
         dw[t] += m * (d * f + q * K::df(q, D));
         count[t] += inside as u32;
-    };
-    let chunks = cache.chunks_exact(L);
-    let tail = chunks.remainder();
-    for c in chunks {
-        for t in 0..L {
-            term(t, c[t]);
-        }
-    }
-    for (t, &e) in tail.iter().enumerate() {
-        term(t, e);
-    }
+    });
     let s = K::sigma(D) / h.powi(D as i32);
     let total = |v: [f64; L]| (v[0] + v[1]) + (v[2] + v[3]);
     Sums { rho: s * total(w), drho_dh: -s / h * total(dw), neighbours: count.iter().sum() }
