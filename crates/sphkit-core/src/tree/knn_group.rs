@@ -192,15 +192,7 @@ impl<const D: usize> KdTree<D> {
 
     /// The batch of a leaf's own points.
     fn leaf_batch(&self, leaf: usize) -> Batch<'_, D> {
-        let nd = &self.nodes[leaf];
-        let (start, end) = (nd.start as usize, nd.end as usize);
-        Batch {
-            leaf,
-            lo: nd.lo,
-            hi: nd.hi,
-            points: &self.points[start..end],
-            ids: Ids::From(start),
-        }
+        self.leaves_batch(leaf, 1)
     }
 
     /// Query points sorted by the leaf they fall in, cut into batches of at most [`BATCH`].

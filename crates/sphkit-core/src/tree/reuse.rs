@@ -31,6 +31,8 @@ pub fn shared_tree<const D: usize>(
             return Ok(tree);
         }
     }
+    // free the kept tree before building its successor (else both are held at the peak)
+    forget();
     let tree = Arc::new(KdTree::new(points, boxsize, leafsize)?);
     let kept: Arc<dyn Any + Send + Sync> = tree.clone();
     *lock() = Some(Kept { tree: kept, leafsize });
