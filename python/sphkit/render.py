@@ -9,7 +9,8 @@ Every function takes either arrays ``(pos, mass, h)`` or a loaded snapshot
 (:func:`sphkit.load`) or a :class:`sphkit.Simulation`, from which it takes the positions, masses,
 smoothing lengths, kernel and periodic box. Results do not depend on the number of threads.
 
-Exactness: the kernel's line-of-sight integral is tabulated to better than 1e-6; a particle
+Exactness: the kernel's line-of-sight integral is tabulated (and, for the centre samples of
+large particles, fitted by polynomials) to a few 1e-6 of its peak; a particle
 whose support spans fewer than 4 pixels gives each pixel the integral of its column over the
 pixel's area (so the image holds its mass to round-off, however small ``h``), larger particles
 are sampled at the pixel centres and rescaled to their mass.

@@ -9,6 +9,7 @@
 //! a pixel `[a0, a1] x [b0, b1]` receives is `F(a1,b1) - F(a0,b1) - F(a1,b0) + F(a0,b0)`: the
 //! pixels of one particle then sum to exactly `F(S, S) = 1` (the sum telescopes).
 
+use super::poly::{Poly, MAX_ERROR};
 use crate::kernel::{Kernel, KernelKind};
 use crate::with_kernel;
 use std::f64::consts::PI;
@@ -49,6 +50,8 @@ pub struct Footprint {
     /// `F` at the grid nodes, row-major `[ib * (N_F + 1) + ia]`, normalised to `F(S, S) = 1`.
     cumul: Vec<f64>,
     inv_df: f64,
+    /// The same footprint as polynomials, where they fit it to [`super::poly::MAX_ERROR`].
+    pub poly: Option<Poly>,
 }
 
 impl Footprint {
@@ -76,7 +79,13 @@ impl Footprint {
         for k in 0..N_S {
             table[k] = [sigma[k] / area, (sigma[k + 1] - sigma[k]) / area];
         }
-        let mut fp = Footprint { support, table, inv_ds: 1.0 / ds, cumul: Vec::new(), inv_df: 0.0 };
+        // kernels whose edge jumps (top-hat, truncated Gaussian) keep the table, whose last
+        // interval ramps to zero, for samples as for rescaling
+        let edged = K::f(support * (1.0 - 1e-9), dim) > 1e-6 * K::f(0.0, dim);
+        let poly = Poly::fit(|r| footprint::<K>(r, dim), support);
+        let poly = (!edged && poly.max_error < MAX_ERROR).then_some(poly);
+        let mut fp =
+            Footprint { support, table, inv_ds: 1.0 / ds, cumul: Vec::new(), inv_df: 0.0, poly };
         fp.build_cumulative();
         fp
     }

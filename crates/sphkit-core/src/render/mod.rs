@@ -11,7 +11,9 @@
 
 pub mod column;
 pub mod points;
+pub mod poly;
 pub(crate) mod projection;
+mod sampled;
 mod slice;
 pub(crate) mod strips;
 

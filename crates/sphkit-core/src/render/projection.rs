@@ -1,6 +1,7 @@
 //! Column density: `Sigma(x, y) = sum_j w_j h_j^-2 Sigma_K(|(x, y) - (x_j, y_j)| / h_j)`, with
 //! `Sigma_K` the kernel's line-of-sight integral (3D data) or the 2D kernel (2D data, where the
-//! "projection" is the SPH surface density), from the tables of [`super::column`].
+//! "projection" is the SPH surface density), from the tables of [`super::column`] (centre
+//! samples of large particles from its polynomials, [`super::poly`], in [`super::sampled`]).
 //!
 //! Pixels receive the integral of the footprint over their area, divided by the area, wherever a
 //! particle's support spans fewer than [`EXACT_BELOW`] pixels: a particle's pixels then sum to its
@@ -12,7 +13,8 @@
 //! it the samples themselves sum to the weight within 1e-6 (every smooth kernel,
 //! `midpoint_sums_of_large_particles`).
 
-use super::column::{Footprint, N_S};
+use super::column::Footprint;
+use super::sampled::{midpoint_sum, sampled};
 use super::strips::{cells, deposit, push_copies, Splat};
 use super::{check_particles, image_axes, plane_period, Grid};
 use crate::error::Result;
@@ -164,151 +166,10 @@ pub(crate) fn gauss_sum(fp: &Footprint, s: &Splat, grid: &Grid) -> f64 {
     }
 }
 
-/// Pixels get `w h^-2 Sigma_K(r / h)` at their centres.
-#[inline(always)]
-fn sampled(
-    fp: &Footprint,
-    s: &Splat,
-    grid: &Grid,
-    (jl, jh): (usize, usize),
-    first: usize,
-    strip: &mut [f64],
-) {
-    let inv_h = 1.0 / s.h;
-    let wn = s.w * inv_h * inv_h;
-    let s2max = fp.support * fp.support;
-    for j in jl..jh {
-        let t = (grid.y0 + (j as f64 + 0.5) * grid.dy - s.y) * inv_h;
-        let sy = t * t;
-        if sy >= s2max {
-            continue;
-        }
-        let half = (s2max - sy).sqrt() * s.h;
-        let (lo, hi) = centres(s.x, half, grid.x0, grid.dx);
-        let (lo, hi) = (lo.max(0) as usize, hi.min(grid.nx as i64).max(0) as usize);
-        if lo >= hi {
-            continue;
-        }
-        let row = &mut strip[(j - first) * grid.nx + lo..(j - first) * grid.nx + hi];
-        let u0 = (grid.x0 + (lo as f64 + 0.5) * grid.dx - s.x) * inv_h;
-        sample_row(fp, row, sy, u0, grid.dx * inv_h, wn);
-    }
-}
-
-/// `row[k] += wn Sigma(sy + u_k^2)`, `u_k = u0 + k du`: four pixels at a time with AVX2 where the
-/// CPU has it (the same operations in the same order, so the results are bit for bit the
-/// scalar loop's).
-#[inline(always)]
-fn sample_row(fp: &Footprint, row: &mut [f64], sy: f64, u0: f64, du: f64, wn: f64) {
-    let mut done = 0;
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2
-        done = unsafe { sample_row_avx2(fp, row, sy, u0, du, wn) };
-    }
-    for (k, px) in row.iter_mut().enumerate().skip(done) {
-        let u = u0 + k as f64 * du;
-        *px += wn * fp.at_s2(sy + u * u);
-    }
-}
-
-/// The whole blocks of four pixels of [`sample_row`]; returns how many pixels it did.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn sample_row_avx2(
-    fp: &Footprint,
-    row: &mut [f64],
-    sy: f64,
-    u0: f64,
-    du: f64,
-    wn: f64,
-) -> usize {
-    use std::arch::x86_64::*;
-    let (table, inv_ds) = fp.raw();
-    let base = table.as_ptr() as *const f64;
-    let (vsy, vinv, vu0, vdu, vwn) = (
-        _mm256_set1_pd(sy),
-        _mm256_set1_pd(inv_ds),
-        _mm256_set1_pd(u0),
-        _mm256_set1_pd(du),
-        _mm256_set1_pd(wn),
-    );
-    let vmax = _mm256_set1_pd(N_S as f64);
-    let blocks = row.len() / 4;
-    for b in 0..blocks {
-        let k0 = (4 * b) as f64;
-        let k = _mm256_set_pd(k0 + 3.0, k0 + 2.0, k0 + 1.0, k0);
-        let u = _mm256_add_pd(vu0, _mm256_mul_pd(k, vdu));
-        let s = _mm256_add_pd(vsy, _mm256_mul_pd(u, u));
-        // t = min(s / ds, N_S) >= 0, its integer part indexes the (value, slope) pairs
-        let t = _mm256_min_pd(_mm256_mul_pd(s, vinv), vmax);
-        let ki = _mm256_cvttpd_epi32(t);
-        let at = _mm_slli_epi32::<1>(ki);
-        // SAFETY: 0 <= ki <= N_S indexes the table of N_S + 1 pairs
-        let v = _mm256_i32gather_pd::<8>(base, at);
-        let d = _mm256_i32gather_pd::<8>(base.add(1), at);
-        let val = _mm256_add_pd(v, _mm256_mul_pd(_mm256_sub_pd(t, _mm256_cvtepi32_pd(ki)), d));
-        // SAFETY: 4 b + 3 < row.len()
-        let p = row.as_mut_ptr().add(4 * b);
-        _mm256_storeu_pd(p, _mm256_add_pd(_mm256_loadu_pd(p), _mm256_mul_pd(vwn, val)));
-    }
-    4 * blocks
-}
-
 /// Indices `[lo, hi)` (unbounded) of the pixel centres `c0 + (k + 0.5) d` inside `[c - r, c + r]`.
 #[inline(always)]
 fn centres(c: f64, r: f64, c0: f64, d: f64) -> (i64, i64) {
     let lo = ((c - r - c0) / d - 0.5).ceil() as i64;
     let hi = ((c + r - c0) / d - 0.5).floor() as i64 + 1;
     (lo, hi)
-}
-
-/// `sum over all pixel centres (inside the image or not) of h^-2 Sigma_K(r / h) dx dy`: the
-/// fraction of a sampled particle's weight its pixels would receive (1 up to sampling error).
-pub(crate) fn midpoint_sum(fp: &Footprint, s: &Splat, grid: &Grid) -> f64 {
-    let inv_h = 1.0 / s.h;
-    let s2max = fp.support * fp.support;
-    let (jl, jh) = centres(s.y, s.reach, grid.y0, grid.dy);
-    let mut sum = 0.0;
-    for j in jl..jh {
-        let t = (grid.y0 + (j as f64 + 0.5) * grid.dy - s.y) * inv_h;
-        let sy = t * t;
-        if sy >= s2max {
-            continue;
-        }
-        let (lo, hi) = centres(s.x, (s2max - sy).sqrt() * s.h, grid.x0, grid.dx);
-        for i in lo..hi {
-            let u = (grid.x0 + (i as f64 + 0.5) * grid.dx - s.x) * inv_h;
-            sum += fp.at_s2(sy + u * u);
-        }
-    }
-    let total = sum * grid.dx * grid.dy * inv_h * inv_h;
-    if total > 0.0 {
-        total
-    } else {
-        1.0
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn vectorised_rows_equal_the_scalar_loop_bit_for_bit() {
-        let fp = Footprint::get(KernelKind::WendlandC4, 3);
-        for (sy, u0, du, len) in
-            [(0.1, -0.93, 0.061, 31), (0.0, -1.0, 0.0201, 100), (0.7, -0.5, 0.25, 5)]
-        {
-            let mut fast = vec![0.5f64; len];
-            sample_row(&fp, &mut fast, sy, u0, du, 1.7);
-            let slow: Vec<f64> = (0..len)
-                .map(|k| {
-                    let u = u0 + k as f64 * du;
-                    0.5 + 1.7 * fp.at_s2(sy + u * u)
-                })
-                .collect();
-            assert!(fast.iter().zip(&slow).all(|(a, b)| a.to_bits() == b.to_bits()));
-        }
-    }
 }

@@ -252,7 +252,7 @@ fn bad_input_names_the_argument() {
 #[test]
 fn midpoint_sums_of_large_particles() {
     use super::column::Footprint;
-    use super::projection::midpoint_sum;
+    use super::sampled::midpoint_sum;
     use super::strips::Splat;
     let grid = Grid::new([0.0, 1.0, 0.0, 1.0], 1000, 1000).unwrap();
     let mut rng = Rng(3);

@@ -1,0 +1,349 @@
+//! Sampled pixels of a projection: `w h^-2 Sigma(R / h)` at each pixel centre, for particles much
+//! larger than a pixel, row by row.
+//!
+//! Where the kernel's footprint fits its [`Poly`] (every smooth kernel), eight pixels at a time
+//! get the polynomials in single precision (AVX2 and FMA where the CPU has them, else the same
+//! operations one lane at a time, bit for bit); elsewhere the `(value, slope)` table of
+//! [`Footprint`], four pixels at a time with AVX2 gathers.
+
+use super::column::{Footprint, N_S};
+use super::poly::{estrin, Poly, DEG, V0};
+use super::strips::Splat;
+use super::Grid;
+
+/// One row of a particle's footprint: pixels `[lo, hi)` (unbounded), `t2 = (y / h)^2`.
+#[derive(Debug, Clone, Copy)]
+struct Span {
+    lo: i64,
+    hi: i64,
+    t2: f64,
+}
+
+/// The particle's place in pixel units: `pc` its x minus half a pixel, `h_px` its h in pixels.
+#[derive(Debug, Clone, Copy)]
+struct Across {
+    pc: f64,
+    h_px: f64,
+    inv_h: f64,
+    s2max: f64,
+    /// `x / h` per pixel.
+    du: f64,
+}
+
+impl Across {
+    fn new(fp: &Footprint, s: &Splat, grid: &Grid) -> Across {
+        Across {
+            pc: (s.x - grid.x0) / grid.dx - 0.5,
+            h_px: s.h / grid.dx,
+            inv_h: 1.0 / s.h,
+            s2max: fp.support * fp.support,
+            du: grid.dx / s.h,
+        }
+    }
+
+    /// The pixel centres of row `j` inside the support, if any.
+    #[inline(always)]
+    fn span(&self, s: &Splat, grid: &Grid, j: i64) -> Option<Span> {
+        let t = (grid.y0 + (j as f64 + 0.5) * grid.dy - s.y) * self.inv_h;
+        let t2 = t * t;
+        if t2 >= self.s2max {
+            return None;
+        }
+        let half = (self.s2max - t2).sqrt() * self.h_px;
+        let lo = (self.pc - half).ceil() as i64;
+        let hi = (self.pc + half).floor() as i64 + 1;
+        (lo < hi).then_some(Span { lo, hi, t2 })
+    }
+
+    /// `u = x / h` at the centre of pixel `i`, and its step per pixel.
+    #[inline(always)]
+    fn u(&self, i: i64) -> (f64, f64) {
+        ((i as f64 - self.pc) * self.du, self.du)
+    }
+}
+
+/// `v = V0 + (1 - V0) R^2 / S^2` of [`Poly`] along a row: `v = u'^2 + sy'`, `u' = u0' + k du'`.
+#[inline(always)]
+fn poly_row(poly: &Poly, t2: f64, u0: f64, du: f64) -> (f32, f32, f32) {
+    ((poly.scale * t2 + V0) as f32, (u0 * poly.root) as f32, (du * poly.root) as f32)
+}
+
+/// Add the sampled footprint of `s` to rows `[jl, jh)` of `strip` (image rows from `first`).
+pub(crate) fn sampled(
+    fp: &Footprint,
+    s: &Splat,
+    grid: &Grid,
+    (jl, jh): (usize, usize),
+    first: usize,
+    strip: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if fp.poly.is_some() && is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU supports AVX2 and FMA
+        unsafe { sampled_avx2(fp, s, grid, (jl, jh), first, strip) };
+        return;
+    }
+    sampled_rows(fp, s, grid, (jl, jh), first, strip, fill_row);
+}
+
+/// [`sampled`] compiled for AVX2 and FMA, so that its rounding and rows inline.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn sampled_avx2(
+    fp: &Footprint,
+    s: &Splat,
+    grid: &Grid,
+    rows: (usize, usize),
+    first: usize,
+    strip: &mut [f64],
+) {
+    sampled_rows(fp, s, grid, rows, first, strip, |fp, row, t2, u0, du, wn| {
+        if let Some(poly) = &fp.poly {
+            let (sy, u0, du) = poly_row(poly, t2, u0, du);
+            // SAFETY: the CPU supports AVX2 and FMA (this function's features)
+            unsafe { poly_row_avx2(poly, row, sy, u0, du, wn) };
+        }
+    });
+}
+
+/// The rows of [`sampled`], each filled by `fill(fp, row, t2, u0, du, wn)`.
+#[inline(always)]
+fn sampled_rows(
+    fp: &Footprint,
+    s: &Splat,
+    grid: &Grid,
+    (jl, jh): (usize, usize),
+    first: usize,
+    strip: &mut [f64],
+    fill: impl Fn(&Footprint, &mut [f64], f64, f64, f64, f64),
+) {
+    let across = Across::new(fp, s, grid);
+    let wn = s.w * across.inv_h * across.inv_h;
+    for j in jl..jh {
+        let Some(span) = across.span(s, grid, j as i64) else { continue };
+        let (lo, hi) = (span.lo.max(0) as usize, span.hi.min(grid.nx as i64).max(0) as usize);
+        if lo >= hi {
+            continue;
+        }
+        let row = &mut strip[(j - first) * grid.nx + lo..(j - first) * grid.nx + hi];
+        let (u0, du) = across.u(lo as i64);
+        fill(fp, row, span.t2, u0, du, wn);
+    }
+}
+
+/// One row as [`sampled`] fills it, whatever the CPU.
+fn fill_row_any(fp: &Footprint, row: &mut [f64], t2: f64, u0: f64, du: f64, wn: f64) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(poly) = &fp.poly {
+        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+            let (sy, u0, du) = poly_row(poly, t2, u0, du);
+            // SAFETY: the CPU supports AVX2 and FMA
+            unsafe { poly_row_avx2(poly, row, sy, u0, du, wn) };
+            return;
+        }
+    }
+    fill_row(fp, row, t2, u0, du, wn);
+}
+
+/// One row without AVX2: the polynomials one lane at a time, or the table.
+fn fill_row(fp: &Footprint, row: &mut [f64], t2: f64, u0: f64, du: f64, wn: f64) {
+    match &fp.poly {
+        Some(poly) => {
+            let (sy, u0, du) = poly_row(poly, t2, u0, du);
+            poly_row_scalar(poly, row, sy, u0, du, wn);
+        }
+        None => sample_row(fp, row, t2, u0, du, wn),
+    }
+}
+
+/// `row[k] += wn Sigma(v_k)`, `v_k = u_k^2 + sy`, `u_k = u0 + k du` in single precision.
+#[inline(always)]
+fn poly_row_scalar(poly: &Poly, row: &mut [f64], sy: f32, u0: f32, du: f32, wn: f64) {
+    for (k, px) in row.iter_mut().enumerate() {
+        let u = (k as f32).mul_add(du, u0);
+        *px += wn * poly.eval(u.mul_add(u, sy)) as f64;
+    }
+}
+
+/// [`poly_row_scalar`] eight pixels at a time (the last block masked): the same operations in
+/// the same order, so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn poly_row_avx2(poly: &Poly, row: &mut [f64], sy: f32, u0: f32, du: f32, wn: f64) {
+    use std::arch::x86_64::*;
+    let c: [__m256; DEG + 1] = std::array::from_fn(|d| _mm256_loadu_ps(poly.coef[d].as_ptr()));
+    let (vsy, vu0, vdu, vwn) =
+        (_mm256_set1_ps(sy), _mm256_set1_ps(u0), _mm256_set1_ps(du), _mm256_set1_pd(wn));
+    let (mantissa, one) = (_mm256_set1_epi32(0x007f_ffff), _mm256_set1_epi32(0x3f80_0000));
+    let (two, three, eight) = (_mm256_set1_ps(2.0), _mm256_set1_ps(3.0), _mm256_set1_ps(8.0));
+    let mut k = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+    let n = row.len();
+    let mut i = 0;
+    while i < n {
+        let u = _mm256_fmadd_ps(k, vdu, vu0);
+        let v = _mm256_fmadd_ps(u, u, vsy);
+        let bits = _mm256_castps_si256(v);
+        // the slot: the biased exponent, whose low three bits the permutes read
+        let lane = _mm256_srli_epi32::<23>(bits);
+        let m = _mm256_castsi256_ps(_mm256_or_si256(_mm256_and_si256(bits, mantissa), one));
+        let x = _mm256_fmsub_ps(m, two, three);
+        let coef = |d: usize| _mm256_permutevar8x32_ps(c[d], lane);
+        // SAFETY (closures): the CPU supports AVX2 and FMA (this function's features)
+        let acc = estrin(x, coef, |a, b, c| _mm256_fmadd_ps(a, b, c), |a, b| _mm256_mul_ps(a, b));
+        // zero where v >= 1 (positive floats order as their bits)
+        let inside = _mm256_castsi256_ps(_mm256_cmpgt_epi32(one, bits));
+        let val = _mm256_and_ps(acc, inside);
+        let lo = _mm256_mul_pd(vwn, _mm256_cvtps_pd(_mm256_castps256_ps128(val)));
+        let hi = _mm256_mul_pd(vwn, _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(val)));
+        // SAFETY: lanes at or past n are masked off below
+        let p = row.as_mut_ptr().add(i);
+        if i + 8 <= n {
+            _mm256_storeu_pd(p, _mm256_add_pd(_mm256_loadu_pd(p), lo));
+            _mm256_storeu_pd(p.add(4), _mm256_add_pd(_mm256_loadu_pd(p.add(4)), hi));
+        } else {
+            let left = (n - i) as i64;
+            let m0 = _mm256_cmpgt_epi64(_mm256_set1_epi64x(left), _mm256_setr_epi64x(0, 1, 2, 3));
+            let m1 = _mm256_cmpgt_epi64(_mm256_set1_epi64x(left), _mm256_setr_epi64x(4, 5, 6, 7));
+            _mm256_maskstore_pd(p, m0, _mm256_add_pd(_mm256_maskload_pd(p, m0), lo));
+            let p4 = p.add(4);
+            _mm256_maskstore_pd(p4, m1, _mm256_add_pd(_mm256_maskload_pd(p4, m1), hi));
+        }
+        i += 8;
+        k = _mm256_add_ps(k, eight);
+    }
+}
+
+/// `row[k] += wn Sigma(sy + u_k^2)` from the table, `u_k = u0 + k du`: four pixels at a time with
+/// AVX2 where the CPU has it (the same operations in the same order, so the results are bit for
+/// bit the scalar loop's).
+#[inline(always)]
+fn sample_row(fp: &Footprint, row: &mut [f64], sy: f64, u0: f64, du: f64, wn: f64) {
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2
+        done = unsafe { sample_row_avx2(fp, row, sy, u0, du, wn) };
+    }
+    for (k, px) in row.iter_mut().enumerate().skip(done) {
+        let u = u0 + k as f64 * du;
+        *px += wn * fp.at_s2(sy + u * u);
+    }
+}
+
+/// The whole blocks of four pixels of [`sample_row`]; returns how many pixels it did.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sample_row_avx2(
+    fp: &Footprint,
+    row: &mut [f64],
+    sy: f64,
+    u0: f64,
+    du: f64,
+    wn: f64,
+) -> usize {
+    use std::arch::x86_64::*;
+    let (table, inv_ds) = fp.raw();
+    let base = table.as_ptr() as *const f64;
+    let (vsy, vinv, vu0, vdu, vwn) = (
+        _mm256_set1_pd(sy),
+        _mm256_set1_pd(inv_ds),
+        _mm256_set1_pd(u0),
+        _mm256_set1_pd(du),
+        _mm256_set1_pd(wn),
+    );
+    let vmax = _mm256_set1_pd(N_S as f64);
+    let blocks = row.len() / 4;
+    for b in 0..blocks {
+        let k0 = (4 * b) as f64;
+        let k = _mm256_set_pd(k0 + 3.0, k0 + 2.0, k0 + 1.0, k0);
+        let u = _mm256_add_pd(vu0, _mm256_mul_pd(k, vdu));
+        let s = _mm256_add_pd(vsy, _mm256_mul_pd(u, u));
+        // t = min(s / ds, N_S) >= 0, its integer part indexes the (value, slope) pairs
+        let t = _mm256_min_pd(_mm256_mul_pd(s, vinv), vmax);
+        let ki = _mm256_cvttpd_epi32(t);
+        let at = _mm_slli_epi32::<1>(ki);
+        // SAFETY: 0 <= ki <= N_S indexes the table of N_S + 1 pairs
+        let v = _mm256_i32gather_pd::<8>(base, at);
+        let d = _mm256_i32gather_pd::<8>(base.add(1), at);
+        let val = _mm256_add_pd(v, _mm256_mul_pd(_mm256_sub_pd(t, _mm256_cvtepi32_pd(ki)), d));
+        // SAFETY: 4 b + 3 < row.len()
+        let p = row.as_mut_ptr().add(4 * b);
+        _mm256_storeu_pd(p, _mm256_add_pd(_mm256_loadu_pd(p), _mm256_mul_pd(vwn, val)));
+    }
+    4 * blocks
+}
+
+/// `sum over all pixel centres (inside the image or not) of h^-2 Sigma_K(r / h) dx dy`, each
+/// pixel as [`sampled`] gives it: the fraction of a sampled particle's weight its pixels would
+/// receive (1 up to sampling error).
+pub(crate) fn midpoint_sum(fp: &Footprint, s: &Splat, grid: &Grid) -> f64 {
+    let across = Across::new(fp, s, grid);
+    let jl = ((s.y - s.reach - grid.y0) / grid.dy - 0.5).floor() as i64;
+    let jh = ((s.y + s.reach - grid.y0) / grid.dy - 0.5).ceil() as i64 + 1;
+    let mut row = Vec::new();
+    let mut sum = 0.0;
+    for j in jl..jh {
+        let Some(span) = across.span(s, grid, j) else { continue };
+        row.clear();
+        row.resize((span.hi - span.lo) as usize, 0.0);
+        let (u0, du) = across.u(span.lo);
+        fill_row_any(fp, &mut row, span.t2, u0, du, 1.0);
+        sum += row.iter().sum::<f64>();
+    }
+    let total = sum * grid.dx * grid.dy * across.inv_h * across.inv_h;
+    if total > 0.0 {
+        total
+    } else {
+        1.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::KernelKind;
+
+    #[test]
+    fn vectorised_rows_equal_the_scalar_loop_bit_for_bit() {
+        let fp = Footprint::get(KernelKind::WendlandC4, 3);
+        for (sy, u0, du, len) in
+            [(0.1, -0.93, 0.061, 31), (0.0, -1.0, 0.0201, 100), (0.7, -0.5, 0.25, 5)]
+        {
+            let mut fast = vec![0.5f64; len];
+            sample_row(&fp, &mut fast, sy, u0, du, 1.7);
+            let slow: Vec<f64> = (0..len)
+                .map(|k| {
+                    let u = u0 + k as f64 * du;
+                    0.5 + 1.7 * fp.at_s2(sy + u * u)
+                })
+                .collect();
+            assert!(fast.iter().zip(&slow).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
+
+    #[test]
+    fn vectorised_polynomial_rows_equal_one_lane_at_a_time_bit_for_bit() {
+        #[cfg(target_arch = "x86_64")]
+        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+            for kind in [KernelKind::CubicSpline, KernelKind::Quintic, KernelKind::WendlandC2] {
+                let fp = Footprint::get(kind, 3);
+                let poly = fp.poly.as_ref().expect("smooth kernels fit");
+                for (t2, u0, du, len) in [
+                    (0.1, -0.93, 0.061, 31),
+                    (0.0, -1.0, 0.0201, 100),
+                    (0.7, -0.5, 0.25, 5),
+                    (0.0, -0.99, 0.0125, 159),
+                ] {
+                    let (sy, u0, du) = poly_row(poly, t2, u0, du);
+                    let mut fast = vec![0.5f64; len + 3];
+                    let mut slow = fast.clone();
+                    // SAFETY: the CPU supports AVX2 and FMA
+                    unsafe { poly_row_avx2(poly, &mut fast[..len], sy, u0, du, 1.7) };
+                    poly_row_scalar(poly, &mut slow[..len], sy, u0, du, 1.7);
+                    assert!(fast.iter().zip(&slow).all(|(a, b)| a.to_bits() == b.to_bits()));
+                    assert!(fast[len..].iter().all(|&x| x == 0.5), "wrote past the row");
+                }
+            }
+        }
+    }
+}
