@@ -86,24 +86,54 @@ pub(crate) fn sampled(
     sampled_rows(fp, s, grid, (jl, jh), first, strip, fill_row);
 }
 
-/// [`sampled`] compiled for AVX2 and FMA, so that its rounding and rows inline.
+/// [`sampled`] with AVX2 and FMA: the spans of four rows at a time (the same operations as
+/// [`Across::span`], each exactly rounded, so the same pixels), then the rows eight pixels at a
+/// time.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn sampled_avx2(
     fp: &Footprint,
     s: &Splat,
     grid: &Grid,
-    rows: (usize, usize),
+    (jl, jh): (usize, usize),
     first: usize,
     strip: &mut [f64],
 ) {
-    sampled_rows(fp, s, grid, rows, first, strip, |fp, row, t2, u0, du, wn| {
-        if let Some(poly) = &fp.poly {
-            let (sy, u0, du) = poly_row(poly, t2, u0, du);
-            // SAFETY: the CPU supports AVX2 and FMA (this function's features)
-            unsafe { poly_row_avx2(poly, row, sy, u0, du, wn) };
+    use std::arch::x86_64::*;
+    let Some(poly) = &fp.poly else { return };
+    let across = Across::new(fp, s, grid);
+    let wn = s.w * across.inv_h * across.inv_h;
+    let set = _mm256_set1_pd;
+    let (y0, dy, sy, inv_h) = (set(grid.y0), set(grid.dy), set(s.y), set(across.inv_h));
+    let (s2max, h_px, pc) = (set(across.s2max), set(across.h_px), set(across.pc));
+    let (zero, one, half_px, nx) = (set(0.0), set(1.0), set(0.5), set(grid.nx as f64));
+    let (mut t2s, mut los, mut his) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
+    for j0 in (jl..jh).step_by(4) {
+        let j = _mm256_add_pd(_mm256_set1_pd(j0 as f64), _mm256_setr_pd(0.0, 1.0, 2.0, 3.0));
+        // t = (y0 + (j + 1/2) dy - y) / h, as in Across::span
+        let t = _mm256_mul_pd(
+            _mm256_sub_pd(_mm256_add_pd(y0, _mm256_mul_pd(_mm256_add_pd(j, half_px), dy)), sy),
+            inv_h,
+        );
+        let t2 = _mm256_mul_pd(t, t);
+        let chord = _mm256_sqrt_pd(_mm256_max_pd(_mm256_sub_pd(s2max, t2), zero));
+        let half = _mm256_mul_pd(chord, h_px);
+        let lo = _mm256_max_pd(_mm256_ceil_pd(_mm256_sub_pd(pc, half)), zero);
+        let hi = _mm256_min_pd(_mm256_add_pd(_mm256_floor_pd(_mm256_add_pd(pc, half)), one), nx);
+        _mm256_storeu_pd(t2s.as_mut_ptr(), t2);
+        _mm256_storeu_pd(los.as_mut_ptr(), lo);
+        _mm256_storeu_pd(his.as_mut_ptr(), hi);
+        for k in 0..(jh - j0).min(4) {
+            if t2s[k] >= across.s2max || los[k] >= his[k] {
+                continue;
+            }
+            let (lo, hi) = (los[k] as usize, his[k] as usize);
+            let at = (j0 + k - first) * grid.nx;
+            let (u0, du) = across.u(lo as i64);
+            let (sy, u0, du) = poly_row(poly, t2s[k], u0, du);
+            poly_row_avx2(poly, &mut strip[at + lo..at + hi], sy, u0, du, wn);
         }
-    });
+    }
 }
 
 /// The rows of [`sampled`], each filled by `fill(fp, row, t2, u0, du, wn)`.
@@ -343,6 +373,36 @@ mod tests {
                     assert!(fast.iter().zip(&slow).all(|(a, b)| a.to_bits() == b.to_bits()));
                     assert!(fast[len..].iter().all(|&x| x == 0.5), "wrote past the row");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn vectorised_particles_equal_one_lane_at_a_time_bit_for_bit() {
+        #[cfg(target_arch = "x86_64")]
+        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+            let fp = Footprint::get(KernelKind::CubicSpline, 3);
+            let grid = Grid::new([0.0, 1.0, 0.0, 0.5], 100, 50).unwrap();
+            // inside, across the left and right edges, beyond the top row, smaller than a row
+            for (x, y, h) in [
+                (0.5, 0.25, 0.2),
+                (0.03, 0.1, 0.31),
+                (0.98, 0.4, 0.17),
+                (0.6, 0.49, 0.25),
+                (0.4, 0.2, 0.004),
+            ] {
+                let sp = Splat { x, y, h, reach: h, w: 1.3, dz: 0.0 };
+                let rows = (0, 50);
+                let mut fast = vec![0.25f64; 100 * 50];
+                let mut slow = fast.clone();
+                // SAFETY: the CPU supports AVX2 and FMA
+                unsafe { sampled_avx2(&fp, &sp, &grid, rows, 0, &mut fast) };
+                sampled_rows(&fp, &sp, &grid, rows, 0, &mut slow, fill_row);
+                assert!(
+                    fast.iter().zip(&slow).all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "{x} {y} {h}"
+                );
+                assert!(fast.iter().any(|&v| v != 0.25) || h < 0.01);
             }
         }
     }
