@@ -6,6 +6,9 @@
 //! Environment: `LEAFSIZE` (default 16), `ONLY_H=1` (skip the density), `BUILD_REPS=r` (time
 //! only `r` tree builds). `RAYON_NUM_THREADS` picks the threads.
 
+#[path = "common/rng.rs"]
+mod rng;
+
 use sphkit_core::tree::DEFAULT_LEAFSIZE;
 use sphkit_core::KdTree;
 use std::time::Instant;
@@ -15,13 +18,7 @@ fn main() {
     let dist = args.get(1).map_or("uniform", |s| s.as_str()).to_string();
     let n: usize = args.get(2).map_or(1_000_000, |s| s.parse::<f64>().unwrap() as usize);
     let reps: usize = args.get(3).map_or(3, |s| s.parse().unwrap());
-    let mut s = 42u64;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut next = rng::uniform(42);
     let pts: Vec<[f64; 3]> = (0..n)
         .map(|_| {
             if dist == "plummer" {

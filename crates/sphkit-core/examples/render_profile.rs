@@ -5,6 +5,9 @@
 //!
 //! h is the distance to the 32nd neighbour (support radius). `RAYON_NUM_THREADS` picks the threads.
 
+#[path = "common/rng.rs"]
+mod rng;
+
 use sphkit_core::render::{projection, Grid};
 use sphkit_core::KernelKind;
 use std::time::Instant;
@@ -15,13 +18,7 @@ fn main() {
     let res: usize = args.get(2).map_or(1024, |s| s.parse().unwrap());
     let reps: usize = args.get(3).map_or(3, |s| s.parse().unwrap());
     let kind = args.get(4).map_or(KernelKind::CubicSpline, |s| KernelKind::from_name(s).unwrap());
-    let mut s = 42u64;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut next = rng::uniform(42);
     let pos: Vec<[f64; 3]> = (0..n).map(|_| [next(), next(), next()]).collect();
     let boxsize = Some([1.0; 3]);
     let h = sphkit_core::sph::smoothing_length_knn(&pos, 32, boxsize).unwrap();

@@ -3,6 +3,9 @@
 //!
 //! `cargo run --profile quick -p sphkit-core --example select_profile -- [N] [reps]`
 
+#[path = "common/rng.rs"]
+mod rng;
+
 use sphkit_core::domain::select::involved;
 use std::time::Instant;
 
@@ -10,13 +13,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let n: usize = args.get(1).map_or(110_592, |s| s.parse::<f64>().unwrap() as usize);
     let reps: usize = args.get(2).map_or(20, |s| s.parse().unwrap());
-    let mut s = 42u64;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut next = rng::uniform(42);
     let pos: Vec<[f64; 3]> = (0..n).map(|_| [next(), next(), next()]).collect();
     let spacing = (1.0 / n as f64).cbrt();
     // supports of about 2.4 spacings, larger inside the shell's radius

@@ -15,7 +15,7 @@
 
 use super::column::Footprint;
 use super::sampled::{midpoint_sum, sampled};
-use super::strips::{cells, deposit, push_copies, Splat};
+use super::strips::{cells, deposit, push_copies, Rows, Splat};
 use super::{check_particles, image_axes, plane_period, Grid};
 use crate::error::Result;
 use crate::kernel::KernelKind;
@@ -63,13 +63,13 @@ pub fn projection<const D: usize>(
             midpoint_sum(&fp, s, grid)
         };
     });
-    let image = deposit(grid, &splats, |s, rows, first, strip, scratch| {
+    let image = deposit(grid, &splats, |s, out, scratch| {
         if s.reach < EXACT_BELOW * pixel {
-            exact(&fp, s, grid, rows, first, strip, scratch);
+            exact(&fp, s, grid, out, scratch);
         } else if s.reach < GAUSS_BELOW * pixel {
-            gauss(&fp, s, grid, rows, first, strip);
+            gauss(&fp, s, grid, out);
         } else {
-            sampled(&fp, s, grid, rows, first, strip);
+            sampled(&fp, s, grid, out);
         }
     });
     Ok(image)
@@ -77,15 +77,8 @@ pub fn projection<const D: usize>(
 
 /// Pixels `[a0, a1] x [b0, b1]` (in units of h about the particle) get
 /// `w / (dx dy) (F(a1, b1) - F(a0, b1) - F(a1, b0) + F(a0, b0))`.
-fn exact(
-    fp: &Footprint,
-    s: &Splat,
-    grid: &Grid,
-    (jl, jh): (usize, usize),
-    first: usize,
-    strip: &mut [f64],
-    scratch: &mut Vec<f64>,
-) {
+fn exact(fp: &Footprint, s: &Splat, grid: &Grid, out: &mut Rows, scratch: &mut Vec<f64>) {
+    let (jl, jh) = (out.lo, out.hi);
     let (il, ih) = cells(s.x, s.reach, grid.x0, grid.dx, grid.nx);
     if il >= ih || jl >= jh {
         return;
@@ -104,7 +97,7 @@ fn exact(
     for j in jl..jh {
         let b1 = edge(j + 1);
         above.iter_mut().zip(a.iter()).for_each(|(f, &a)| *f = fp.cumulative(a, b1));
-        let row = &mut strip[(j - first) * grid.nx + il..(j - first) * grid.nx + ih];
+        let row = &mut out.row(j)[il..ih];
         for (k, px) in row.iter_mut().enumerate() {
             *px += wa * ((above[k + 1] - above[k]) - (below[k + 1] - below[k]));
         }
@@ -117,18 +110,11 @@ fn exact(
 const GAUSS_NODE: f64 = 0.288_675_134_594_812_9;
 
 /// Pixels get the mean of `w h^-2 Sigma_K(r / h)` over 2 x 2 Gauss-Legendre points.
-fn gauss(
-    fp: &Footprint,
-    s: &Splat,
-    grid: &Grid,
-    (jl, jh): (usize, usize),
-    first: usize,
-    strip: &mut [f64],
-) {
+fn gauss(fp: &Footprint, s: &Splat, grid: &Grid, out: &mut Rows) {
     let (il, ih) = cells(s.x, s.reach, grid.x0, grid.dx, grid.nx);
     let wn = 0.25 * s.w / (s.h * s.h);
-    for j in jl..jh {
-        let row = &mut strip[(j - first) * grid.nx..(j - first + 1) * grid.nx];
+    for j in out.lo..out.hi {
+        let row = out.row(j);
         for i in il..ih {
             row[i] += wn * gauss_pixel(fp, s, grid, i as i64, j as i64);
         }

@@ -8,7 +8,7 @@
 
 use super::column::{Footprint, N_S};
 use super::poly::{estrin, Poly, DEG, V0};
-use super::strips::Splat;
+use super::strips::{Rows, Splat};
 use super::Grid;
 
 /// One row of a particle's footprint: pixels `[lo, hi)` (unbounded), `t2 = (y / h)^2`.
@@ -68,22 +68,15 @@ fn poly_row(poly: &Poly, t2: f64, u0: f64, du: f64) -> (f32, f32, f32) {
     ((poly.scale * t2 + V0) as f32, (u0 * poly.root) as f32, (du * poly.root) as f32)
 }
 
-/// Add the sampled footprint of `s` to rows `[jl, jh)` of `strip` (image rows from `first`).
-pub(crate) fn sampled(
-    fp: &Footprint,
-    s: &Splat,
-    grid: &Grid,
-    (jl, jh): (usize, usize),
-    first: usize,
-    strip: &mut [f64],
-) {
+/// Add the sampled footprint of `s` to `out`.
+pub(crate) fn sampled(fp: &Footprint, s: &Splat, grid: &Grid, out: &mut Rows) {
     #[cfg(target_arch = "x86_64")]
     if fp.poly.is_some() && is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
         // SAFETY: the CPU supports AVX2 and FMA
-        unsafe { sampled_avx2(fp, s, grid, (jl, jh), first, strip) };
+        unsafe { sampled_avx2(fp, s, grid, out) };
         return;
     }
-    sampled_rows(fp, s, grid, (jl, jh), first, strip, fill_row);
+    sampled_rows(fp, s, grid, out);
 }
 
 /// [`sampled`] with AVX2 and FMA: the spans of four rows at a time (the same operations as
@@ -91,14 +84,8 @@ pub(crate) fn sampled(
 /// time.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn sampled_avx2(
-    fp: &Footprint,
-    s: &Splat,
-    grid: &Grid,
-    (jl, jh): (usize, usize),
-    first: usize,
-    strip: &mut [f64],
-) {
+unsafe fn sampled_avx2(fp: &Footprint, s: &Splat, grid: &Grid, out: &mut Rows) {
+    let (jl, jh) = (out.lo, out.hi);
     use std::arch::x86_64::*;
     let Some(poly) = &fp.poly else { return };
     let across = Across::new(fp, s, grid);
@@ -128,36 +115,25 @@ unsafe fn sampled_avx2(
                 continue;
             }
             let (lo, hi) = (los[k] as usize, his[k] as usize);
-            let at = (j0 + k - first) * grid.nx;
             let (u0, du) = across.u(lo as i64);
             let (sy, u0, du) = poly_row(poly, t2s[k], u0, du);
-            poly_row_avx2(poly, &mut strip[at + lo..at + hi], sy, u0, du, wn);
+            poly_row_avx2(poly, &mut out.row(j0 + k)[lo..hi], sy, u0, du, wn);
         }
     }
 }
 
-/// The rows of [`sampled`], each filled by `fill(fp, row, t2, u0, du, wn)`.
-#[inline(always)]
-fn sampled_rows(
-    fp: &Footprint,
-    s: &Splat,
-    grid: &Grid,
-    (jl, jh): (usize, usize),
-    first: usize,
-    strip: &mut [f64],
-    fill: impl Fn(&Footprint, &mut [f64], f64, f64, f64, f64),
-) {
+/// [`sampled`] without AVX2, one row after another.
+fn sampled_rows(fp: &Footprint, s: &Splat, grid: &Grid, out: &mut Rows) {
     let across = Across::new(fp, s, grid);
     let wn = s.w * across.inv_h * across.inv_h;
-    for j in jl..jh {
+    for j in out.lo..out.hi {
         let Some(span) = across.span(s, grid, j as i64) else { continue };
         let (lo, hi) = (span.lo.max(0) as usize, span.hi.min(grid.nx as i64).max(0) as usize);
         if lo >= hi {
             continue;
         }
-        let row = &mut strip[(j - first) * grid.nx + lo..(j - first) * grid.nx + hi];
         let (u0, du) = across.u(lo as i64);
-        fill(fp, row, span.t2, u0, du, wn);
+        fill_row(fp, &mut out.row(j)[lo..hi], span.t2, u0, du, wn);
     }
 }
 
@@ -392,12 +368,11 @@ mod tests {
                 (0.4, 0.2, 0.004),
             ] {
                 let sp = Splat { x, y, h, reach: h, w: 1.3, dz: 0.0 };
-                let rows = (0, 50);
                 let mut fast = vec![0.25f64; 100 * 50];
                 let mut slow = fast.clone();
                 // SAFETY: the CPU supports AVX2 and FMA
-                unsafe { sampled_avx2(&fp, &sp, &grid, rows, 0, &mut fast) };
-                sampled_rows(&fp, &sp, &grid, rows, 0, &mut slow, fill_row);
+                unsafe { sampled_avx2(&fp, &sp, &grid, &mut Rows::new(0, 50, 0, 100, &mut fast)) };
+                sampled_rows(&fp, &sp, &grid, &mut Rows::new(0, 50, 0, 100, &mut slow));
                 assert!(
                     fast.iter().zip(&slow).all(|(a, b)| a.to_bits() == b.to_bits()),
                     "{x} {y} {h}"

@@ -1,7 +1,7 @@
 //! Slices of 3D data: the SPH interpolant `A(x) = sum_j w_j W(|x - x_j|, h_j)` at the pixel
 //! centres of the plane `x[axis] = z` (w = m gives the density; w = m A / rho any field).
 
-use super::strips::{deposit, push_copies, Splat};
+use super::strips::{deposit, push_copies, Rows, Splat};
 use super::{check_particles, image_axes, plane_period, Grid};
 use crate::error::{Result, SphError};
 use crate::kernel::{Kernel, KernelKind};
@@ -42,26 +42,20 @@ pub fn slice(
         let s = Splat { x: p[axes.0], y: p[axes.1], h: h[i], reach: reach2.sqrt(), w: w[i], dz };
         push_copies(&mut splats, s, grid, period);
     }
-    let image = with_kernel!(kind, K => deposit(grid, &splats, |s, rows, first, strip, _| {
-        sample::<K>(s, grid, rows, first, strip)
+    let image = with_kernel!(kind, K => deposit(grid, &splats, |s, out, _| {
+        sample::<K>(s, grid, out)
     }));
     Ok(image)
 }
 
 /// Pixels within the splat's reach get `w W(r, h)`, `r^2 = dx^2 + dy^2 + dz^2`.
 #[inline(always)]
-fn sample<K: Kernel>(
-    s: &Splat,
-    grid: &Grid,
-    (jl, jh): (usize, usize),
-    first: usize,
-    strip: &mut [f64],
-) {
+fn sample<K: Kernel>(s: &Splat, grid: &Grid, out: &mut Rows) {
     let inv_h = 1.0 / s.h;
     let norm = s.w * K::sigma(3) * inv_h * inv_h * inv_h;
     let q2max = K::SUPPORT * K::SUPPORT;
     let tz = s.dz * inv_h;
-    for j in jl..jh {
+    for j in out.lo..out.hi {
         let t = (grid.y0 + (j as f64 + 0.5) * grid.dy - s.y) * inv_h;
         let qyz = t * t + tz * tz;
         if qyz >= q2max {
@@ -70,7 +64,7 @@ fn sample<K: Kernel>(
         let half = (q2max - qyz).sqrt() * s.h;
         let lo = ((s.x - half - grid.x0) / grid.dx - 0.5).ceil().max(0.0) as usize;
         let hi = (((s.x + half - grid.x0) / grid.dx - 0.5).floor() + 1.0).min(grid.nx as f64);
-        let row = &mut strip[(j - first) * grid.nx..(j - first + 1) * grid.nx];
+        let row = out.row(j);
         for i in lo..hi.max(0.0) as usize {
             let u = (grid.x0 + (i as f64 + 0.5) * grid.dx - s.x) * inv_h;
             let q2 = qyz + u * u;

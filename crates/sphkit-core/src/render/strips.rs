@@ -66,12 +66,37 @@ pub(crate) fn cells(c: f64, r: f64, c0: f64, d: f64, n: usize) -> (usize, usize)
     (lo as usize, hi as usize)
 }
 
-/// Fill an image: `f(splat, rows, first_row, strip, scratch)` adds one splat to the rows
-/// `rows` (absolute indices) of `strip`, the image rows from `first_row` on. Splats are taken in
-/// the order given, strip by strip in parallel.
+/// The image rows `[lo, hi)` that one splat reaches in one strip, and the strip itself.
+pub(crate) struct Rows<'a> {
+    /// First image row to fill.
+    pub lo: usize,
+    /// One past the last image row to fill.
+    pub hi: usize,
+    /// The image row that `data` starts with.
+    first: usize,
+    nx: usize,
+    data: &'a mut [f64],
+}
+
+impl<'a> Rows<'a> {
+    /// Rows `[lo, hi)` of `data`, which holds whole image rows of `nx` pixels from `first` on.
+    pub(crate) fn new(lo: usize, hi: usize, first: usize, nx: usize, data: &'a mut [f64]) -> Self {
+        Rows { lo, hi, first, nx, data }
+    }
+
+    /// Image row `j`, all `nx` pixels.
+    #[inline(always)]
+    pub(crate) fn row(&mut self, j: usize) -> &mut [f64] {
+        let at = (j - self.first) * self.nx;
+        &mut self.data[at..at + self.nx]
+    }
+}
+
+/// Fill an image: `f(splat, rows, scratch)` adds one splat to the rows it reaches of one strip.
+/// Splats are taken in the order given, strip by strip in parallel.
 pub(crate) fn deposit<F>(grid: &Grid, splats: &[Splat], f: F) -> Vec<f64>
 where
-    F: Fn(&Splat, (usize, usize), usize, &mut [f64], &mut Vec<f64>) + Sync,
+    F: Fn(&Splat, &mut Rows, &mut Vec<f64>) + Sync,
 {
     let n_strips = grid.ny.div_ceil(STRIP);
     let rows: Vec<(usize, usize)> =
@@ -112,7 +137,8 @@ where
         let mut scratch = Vec::new();
         for &k in &members[offsets[s]..offsets[s + 1]] {
             let (lo, hi) = rows[k as usize];
-            f(&splats[k as usize], (lo.max(first), hi.min(last)), first, strip, &mut scratch);
+            let mut out = Rows::new(lo.max(first), hi.min(last), first, grid.nx, strip);
+            f(&splats[k as usize], &mut out, &mut scratch);
         }
     });
     image
