@@ -82,8 +82,9 @@ impl Footprint {
         // kernels whose edge jumps (top-hat, truncated Gaussian) keep the table, whose last
         // interval ramps to zero, for samples as for rescaling
         let edged = K::f(support * (1.0 - 1e-9), dim) > 1e-6 * K::f(0.0, dim);
-        let poly = Poly::fit(|r| footprint::<K>(r, dim), support);
-        let poly = (!edged && poly.max_error < MAX_ERROR).then_some(poly);
+        let poly = (!edged)
+            .then(|| Poly::fit(|r| footprint::<K>(r, dim), support))
+            .filter(|p| p.max_error < MAX_ERROR);
         let mut fp =
             Footprint { support, table, inv_ds: 1.0 / ds, cumul: Vec::new(), inv_df: 0.0, poly };
         fp.build_cumulative();

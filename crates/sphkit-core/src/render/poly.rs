@@ -11,12 +11,12 @@
 //! Each slot's polynomial interpolates `Sigma` at the Chebyshev points of degree [`DEG`]
 //! (Trefethen 2013, Approximation Theory and Approximation Practice, ch. 4). The fit is measured
 //! against the quadrature at build time; a kernel whose fit is off by more than [`MAX_ERROR`] of
-//! `Sigma(0)` (the top-hat's square-root edge, kinked 2D kernels) keeps the table.
+//! `Sigma(0)` (the 2D Wendland C2), or whose edge jumps (top-hat, truncated Gaussian), keeps the
+//! table ([`super::column::Footprint`]).
 
 use std::f64::consts::PI;
 
-/// Degree of each slot's polynomial.
-/// (Seven: [`estrin`] is written for eight coefficients.)
+/// Degree of each slot's polynomial (seven: [`estrin`] is written for eight coefficients).
 pub const DEG: usize = 7;
 /// Offset of the variable `v`: the centre of a particle sits at `v = V0`.
 pub const V0: f64 = 1.0 / 256.0;
@@ -47,7 +47,7 @@ impl Poly {
         // int Sigma dA = pi S^2 int_0^1 Sigma dv(R^2/S^2) = pi S^2 / (1 - V0) sum_k (b - a)/2 int P_k dx
         let mut area = 0.0;
         for (k, c) in slots.iter().enumerate() {
-            let half = 0.5 * slot_width(k);
+            let half = 0.5 * slot_start(k); // a slot is as wide as its start
             let int: f64 =
                 c.iter().enumerate().step_by(2).map(|(d, c)| 2.0 * c / (d + 1) as f64).sum();
             area += half * int;
@@ -66,7 +66,7 @@ impl Poly {
         for k in 0..8 {
             let a = slot_start(k);
             for i in 0..=CHECKS {
-                let v = a + slot_width(k) * i as f64 / CHECKS as f64;
+                let v = a * (1.0 + i as f64 / CHECKS as f64);
                 let v = v.min(1.0 - 1e-7) as f32;
                 let exact = at_v(v as f64) / area;
                 worst = worst.max((poly.eval(v) as f64 - exact).abs());
@@ -116,11 +116,6 @@ pub fn estrin<T: Copy>(
 /// Start of slot `k` in `v`.
 fn slot_start(k: usize) -> f64 {
     (2.0f64).powi(k as i32 - 8)
-}
-
-/// Width of slot `k` in `v`.
-fn slot_width(k: usize) -> f64 {
-    slot_start(k)
 }
 
 /// Monomial coefficients in `x` of the degree-[`DEG`] interpolant of `f(v)` at the Chebyshev
@@ -173,10 +168,13 @@ mod tests {
                 let fp = Footprint::get(kind, dim);
                 let fit = fp.poly.as_ref().map(|p| format!("{:.1e}", p.max_error));
                 println!("{} {dim}D: polynomial fit error / Sigma(0) {fit:?}", kind.name());
-                // the top-hat's and the truncated Gaussian's columns have square-root edges
+                // the top-hat's and the truncated Gaussian's edges jump: they keep the table
                 let smooth = !matches!(kind, KernelKind::TopHat | KernelKind::Gaussian);
                 if dim == 3 && smooth {
                     assert!(fp.poly.is_some(), "{} 3D does not fit", kind.name());
+                }
+                if !smooth {
+                    assert!(fp.poly.is_none(), "{} {dim}D has an edge", kind.name());
                 }
             }
         }

@@ -15,7 +15,7 @@
 
 use super::column::Footprint;
 use super::sampled::{midpoint_sum, sampled};
-use super::strips::{cells, deposit, push_copies, Rows, Splat};
+use super::strips::{cells, centres, deposit, push_copies, Rows, Splat};
 use super::{check_particles, image_axes, plane_period, Grid};
 use crate::error::Result;
 use crate::kernel::KernelKind;
@@ -150,12 +150,4 @@ pub(crate) fn gauss_sum(fp: &Footprint, s: &Splat, grid: &Grid) -> f64 {
     } else {
         1.0
     }
-}
-
-/// Indices `[lo, hi)` (unbounded) of the pixel centres `c0 + (k + 0.5) d` inside `[c - r, c + r]`.
-#[inline(always)]
-fn centres(c: f64, r: f64, c0: f64, d: f64) -> (i64, i64) {
-    let lo = ((c - r - c0) / d - 0.5).ceil() as i64;
-    let hi = ((c + r - c0) / d - 0.5).floor() as i64 + 1;
-    (lo, hi)
 }

@@ -1,14 +1,15 @@
 //! Sampled pixels of a projection: `w h^-2 Sigma(R / h)` at each pixel centre, for particles much
 //! larger than a pixel, row by row.
 //!
-//! Where the kernel's footprint fits its [`Poly`] (every smooth kernel), eight pixels at a time
+//! Where the kernel's footprint has a [`Poly`] (every kernel whose edge does not jump, but the
+//! 2D Wendland C2), eight pixels at a time
 //! get the polynomials in single precision (AVX2 and FMA where the CPU has them, else the same
 //! operations one lane at a time, bit for bit); elsewhere the `(value, slope)` table of
 //! [`Footprint`], four pixels at a time with AVX2 gathers.
 
 use super::column::{Footprint, N_S};
 use super::poly::{estrin, Poly, DEG, V0};
-use super::strips::{Rows, Splat};
+use super::strips::{centres, Rows, Splat};
 use super::Grid;
 
 /// One row of a particle's footprint: pixels `[lo, hi)` (unbounded), `t2 = (y / h)^2`.
@@ -68,10 +69,16 @@ fn poly_row(poly: &Poly, t2: f64, u0: f64, du: f64) -> (f32, f32, f32) {
     ((poly.scale * t2 + V0) as f32, (u0 * poly.root) as f32, (du * poly.root) as f32)
 }
 
+/// Whether the CPU runs the polynomial rows' AVX2 and FMA code.
+#[cfg(target_arch = "x86_64")]
+fn avx2_fma() -> bool {
+    is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
+}
+
 /// Add the sampled footprint of `s` to `out`.
 pub(crate) fn sampled(fp: &Footprint, s: &Splat, grid: &Grid, out: &mut Rows) {
     #[cfg(target_arch = "x86_64")]
-    if fp.poly.is_some() && is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+    if fp.poly.is_some() && avx2_fma() {
         // SAFETY: the CPU supports AVX2 and FMA
         unsafe { sampled_avx2(fp, s, grid, out) };
         return;
@@ -141,7 +148,7 @@ fn sampled_rows(fp: &Footprint, s: &Splat, grid: &Grid, out: &mut Rows) {
 fn fill_row_any(fp: &Footprint, row: &mut [f64], t2: f64, u0: f64, du: f64, wn: f64) {
     #[cfg(target_arch = "x86_64")]
     if let Some(poly) = &fp.poly {
-        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+        if avx2_fma() {
             let (sy, u0, du) = poly_row(poly, t2, u0, du);
             // SAFETY: the CPU supports AVX2 and FMA
             unsafe { poly_row_avx2(poly, row, sy, u0, du, wn) };
@@ -284,8 +291,7 @@ unsafe fn sample_row_avx2(
 /// receive (1 up to sampling error).
 pub(crate) fn midpoint_sum(fp: &Footprint, s: &Splat, grid: &Grid) -> f64 {
     let across = Across::new(fp, s, grid);
-    let jl = ((s.y - s.reach - grid.y0) / grid.dy - 0.5).floor() as i64;
-    let jh = ((s.y + s.reach - grid.y0) / grid.dy - 0.5).ceil() as i64 + 1;
+    let (jl, jh) = centres(s.y, s.reach, grid.y0, grid.dy);
     let mut row = Vec::new();
     let mut sum = 0.0;
     for j in jl..jh {
@@ -330,7 +336,7 @@ mod tests {
     #[test]
     fn vectorised_polynomial_rows_equal_one_lane_at_a_time_bit_for_bit() {
         #[cfg(target_arch = "x86_64")]
-        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+        if avx2_fma() {
             for kind in [KernelKind::CubicSpline, KernelKind::Quintic, KernelKind::WendlandC2] {
                 let fp = Footprint::get(kind, 3);
                 let poly = fp.poly.as_ref().expect("smooth kernels fit");
@@ -356,7 +362,7 @@ mod tests {
     #[test]
     fn vectorised_particles_equal_one_lane_at_a_time_bit_for_bit() {
         #[cfg(target_arch = "x86_64")]
-        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+        if avx2_fma() {
             let fp = Footprint::get(KernelKind::CubicSpline, 3);
             let grid = Grid::new([0.0, 1.0, 0.0, 0.5], 100, 50).unwrap();
             // inside, across the left and right edges, beyond the top row, smaller than a row

@@ -66,6 +66,14 @@ pub(crate) fn cells(c: f64, r: f64, c0: f64, d: f64, n: usize) -> (usize, usize)
     (lo as usize, hi as usize)
 }
 
+/// Indices `[lo, hi)` (unbounded) of the pixel centres `c0 + (k + 0.5) d` inside `[c - r, c + r]`.
+#[inline(always)]
+pub(crate) fn centres(c: f64, r: f64, c0: f64, d: f64) -> (i64, i64) {
+    let lo = ((c - r - c0) / d - 0.5).ceil() as i64;
+    let hi = ((c + r - c0) / d - 0.5).floor() as i64 + 1;
+    (lo, hi)
+}
+
 /// The image rows `[lo, hi)` that one splat reaches in one strip, and the strip itself.
 pub(crate) struct Rows<'a> {
     /// First image row to fill.
