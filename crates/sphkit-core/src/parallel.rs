@@ -17,6 +17,19 @@ pub fn with_workers<R: Send>(workers: Option<usize>, f: impl FnOnce() -> R + Sen
     }
 }
 
+/// Run `f` on a thread of the current rayon pool (at once where the caller is one), so that
+/// the parallel loops it starts are shared out from there instead of each being handed to the
+/// pool by a thread outside it, which then sleeps until the loop ends: a hydro run with
+/// individual time steps starts tens of thousands of small loops, and with one thread those
+/// hand-overs cost 8 % of the run (kernel time in `perf`).
+pub fn on_worker<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    if rayon::current_thread_index().is_some() {
+        f()
+    } else {
+        rayon::scope(|_| f())
+    }
+}
+
 /// `term(lane, item)` for every item in order, `lane` the item's index modulo `L` in chunks of
 /// `L` (the tail from lane 0): per-lane partial sums that vectorise, in an order that depends
 /// only on the items' order.

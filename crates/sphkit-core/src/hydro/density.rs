@@ -3,7 +3,7 @@
 //! for pressure-energy SPH, the smoothed energy density).
 
 use super::pressure_energy::{smoothed_energy, Smoothed};
-use crate::kernel::Kernel;
+use crate::kernel::{GradScale, Kernel};
 use crate::parallel::with_avx2;
 use crate::smoothing::{iterate_cached, solve_h, HRho, HRhoOptions, Scratch};
 use crate::space::Metric;
@@ -225,15 +225,16 @@ fn velocity_derivatives<K: Kernel, const D: usize, M: Metric<D>>(
     hr: &HRho,
 ) -> (f64, f64) {
     let pts = tree.points();
+    let grad = GradScale::of::<K, D>(hr.h);
     let (mut div, mut curl) = (0.0, [0.0; 3]);
     for &j in js {
         let j = j as usize;
         let dx = metric.separation(&pts[i], &pts[j]);
         let r = dx.iter().map(|a| a * a).sum::<f64>().sqrt();
-        if r == 0.0 || r >= K::SUPPORT * hr.h {
-            continue;
-        }
-        let f = mass[j] * K::dw::<D>(r, hr.h) / r;
+        // zero outside the support and for i itself, chosen rather than branched on (a fifth
+        // of the candidates lie outside, unpredictably); a zero term leaves the sums' bits alone
+        let f = mass[j] * K::dw_scaled::<D>(r, grad) / r;
+        let f = if r > 0.0 && r < K::SUPPORT * hr.h { f } else { 0.0 };
         let mut vij = [0.0; 3];
         let mut g = [0.0; 3];
         for a in 0..D {

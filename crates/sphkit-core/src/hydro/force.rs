@@ -8,7 +8,7 @@ use super::exchange::{pair_energy_rate, Entry, Exchange, Ledger};
 use super::pressure_energy::{pair_term, Smoothed};
 use super::viscosity::{conduction_limit, conduction_speed, viscous_pi};
 use super::HydroOptions;
-use crate::kernel::Kernel;
+use crate::kernel::{GradScale, Kernel};
 use crate::parallel::with_avx2;
 use crate::space::Metric;
 use crate::tree::{with_metric, KdTree, NearScan};
@@ -121,6 +121,8 @@ struct Record<const D: usize> {
     pressure: f64,
     sound: f64,
     alpha: f64,
+    /// Its kernel gradient's factors.
+    grad: GradScale,
     /// `P / (Omega rho^2)` (density-energy SPH; unused with the smoothed pressure).
     p_term: f64,
     /// The start of its current step ([`Exchange::last`]; 0 without an exchange).
@@ -136,7 +138,7 @@ struct Record<const D: usize> {
 
 impl<const D: usize> ForceInput<'_, D> {
     /// Every particle's record (tree order).
-    fn records(
+    fn records<K: Kernel>(
         &self,
         active: Option<&[bool]>,
         limiter: Option<&BinLimiter<'_>>,
@@ -153,6 +155,7 @@ impl<const D: usize> ForceInput<'_, D> {
                 pressure: self.pressure[i],
                 sound: self.sound[i],
                 alpha: self.alpha[i],
+                grad: GradScale::of::<K, D>(self.h[i]),
                 p_term: self.pressure[i] / (self.omega[i] * self.rho[i] * self.rho[i]),
                 last: exchange.map_or(0.0, |e| e.last[i]),
                 bin: limiter.map_or(0, |l| l.bins[i]),
@@ -178,7 +181,7 @@ fn pair<K: Kernel, const D: usize>(
 ) -> (f64, f64) {
     // F = dW/dr, zero outside each particle's own support (computed, then chosen: a branch
     // here is mispredicted wherever h varies)
-    let (fi, fj) = (K::dw::<D>(r, a.h), K::dw::<D>(r, b.h));
+    let (fi, fj) = (K::dw_scaled::<D>(r, a.grad), K::dw_scaled::<D>(r, b.grad));
     let fi = if r < K::SUPPORT * a.h { fi } else { 0.0 };
     let fj = if r < K::SUPPORT * b.h { fj } else { 0.0 };
     let rinv = 1.0 / r;
@@ -197,18 +200,18 @@ fn pair<K: Kernel, const D: usize>(
     let mut scalar = pi_term * fi + pj_term * fj;
     // du_i/dt = P_i/(Omega_i rho_i^2) sum_j m_j w_ij F_i                                   (P12 eq. 65)
     let mut dudt = pi_term * w * fi;
-    let rho_bar = 0.5 * (a.rho + b.rho);
+    let inv_rho_bar = 2.0 / (a.rho + b.rho); // 1 / rho_bar, rho_bar = (rho_i + rho_j) / 2
     let f_bar = 0.5 * (fi + fj);
     // viscosity: dv_i/dt -= m_j Pi_ij F_bar rhat; du_i/dt += 1/2 m_j Pi_ij w F_bar        (P12 eqs. 101-104)
     let alpha = 0.5 * (a.alpha + b.alpha);
-    let visc = viscous_pi(alpha, o.beta, a.sound, b.sound, w, rho_bar);
+    let visc = viscous_pi(alpha, o.beta, a.sound, b.sound, w, inv_rho_bar);
     scalar += visc * f_bar;
     dudt += 0.5 * visc * w * f_bar;
     // conductivity: du_i/dt += m_j alpha_u v_sig^u (u_i - u_j) F_bar / rho_bar              (Price 2008, eq. 28)
     if o.alpha_u > 0.0 {
-        let vu = conduction_speed(o, a.pressure, b.pressure, rho_bar, w);
+        let vu = conduction_speed(o, a.pressure, b.pressure, inv_rho_bar, w);
         let a_u = o.alpha_u * conduction_limit(o, alpha);
-        dudt += a_u * vu * (a.u - b.u) * f_bar / rho_bar;
+        dudt += a_u * vu * (a.u - b.u) * f_bar * inv_rho_bar;
     }
     let m_j = b.mass;
     for k in 0..D {
@@ -245,7 +248,7 @@ pub fn force_loop<K: Kernel, const D: usize>(
     let slices = tree.leaf_slices(&mut out);
     let pts = tree.points();
     let h = input.h;
-    let rec = input.records(active, limiter, exchange);
+    let rec = input.records::<K>(active, limiter, exchange);
     let smoothed = input.smoothed;
     let is_active = |i: usize| rec[i].active;
     let ledger = with_metric!(tree, metric => {

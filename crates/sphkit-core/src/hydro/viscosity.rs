@@ -5,11 +5,12 @@
 use super::{HydroOptions, Switch};
 
 /// Viscous pressure term `Pi_ij = -alpha v_sig w / rho_bar` for approaching pairs (`w < 0`),
-/// with `v_sig = (c_i + c_j)/2 - beta w`   (Monaghan 1997, eq. 4.7; P12 eqs. 101-103).
+/// with `v_sig = (c_i + c_j)/2 - beta w`   (Monaghan 1997, eq. 4.7; P12 eqs. 101-103);
+/// `inv_rho_bar = 1 / rho_bar` (one division per pair serves all its terms).
 #[inline(always)]
-pub fn viscous_pi(alpha: f64, beta: f64, c_i: f64, c_j: f64, w: f64, rho_bar: f64) -> f64 {
+pub fn viscous_pi(alpha: f64, beta: f64, c_i: f64, c_j: f64, w: f64, inv_rho_bar: f64) -> f64 {
     let v_sig = 0.5 * (c_i + c_j) - beta * w;
-    let pi = -alpha * v_sig * w / rho_bar;
+    let pi = -alpha * v_sig * w * inv_rho_bar;
     // approaching pairs only (a choice, not a branch: the sign of w is hard to predict)
     if w < 0.0 {
         pi
@@ -20,10 +21,11 @@ pub fn viscous_pi(alpha: f64, beta: f64, c_i: f64, c_j: f64, w: f64, rho_bar: f6
 
 // v_sig^u = sqrt(|P_i - P_j| / rho_bar) (Price 2008, eq. 32), + |v_ij . rhat| with
 // `conduction_velocity` (the shear-flow term of Price et al. 2018, PASA 35, e031, and SPHENIX)
-/// Conduction signal speed of a pair with approach speed `w = v_ij . rhat`.
+/// Conduction signal speed of a pair with approach speed `w = v_ij . rhat` (`inv_rho_bar =
+/// 1 / rho_bar`).
 #[inline(always)]
-pub fn conduction_speed(o: &HydroOptions, p_i: f64, p_j: f64, rho_bar: f64, w: f64) -> f64 {
-    let v = ((p_i - p_j).abs() / rho_bar).sqrt();
+pub fn conduction_speed(o: &HydroOptions, p_i: f64, p_j: f64, inv_rho_bar: f64, w: f64) -> f64 {
+    let v = ((p_i - p_j).abs() * inv_rho_bar).sqrt();
     if o.conduction_velocity {
         v + w.abs()
     } else {

@@ -86,8 +86,14 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// Advance to `t_end` (the last step is shortened to land on it), at most `max_steps` steps;
-    /// returns the steps taken.
+    /// returns the steps taken. The run goes on one of the pool's threads
+    /// ([`crate::parallel::on_worker`]).
     pub fn advance_to(&mut self, t_end: f64, max_steps: u64) -> Result<u64> {
+        crate::parallel::on_worker(|| self.advance_here(t_end, max_steps))
+    }
+
+    /// [`Self::advance_to`] on the calling thread.
+    fn advance_here(&mut self, t_end: f64, max_steps: u64) -> Result<u64> {
         if self.opts.individual {
             if self.blocks.running && self.blocks.t1 > t_end {
                 return Err(SphError::invalid(

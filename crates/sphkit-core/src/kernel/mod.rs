@@ -57,12 +57,39 @@ pub trait Kernel: Copy + Default + Send + Sync + 'static {
         Self::sigma(D) * hinv.powi(D as i32 + 1) * Self::df(r / h, D)
     }
 
+    /// `dW/dr` of a particle whose [`GradScale`] is `s`: the same function as [`Self::dw`]
+    /// with its divisions done once per particle instead of once per pair (it may differ from
+    /// `dw` in the last bit).
+    #[inline(always)]
+    fn dw_scaled<const D: usize>(r: f64, s: GradScale) -> f64 {
+        s.norm * Self::df(r * s.hinv, D)
+    }
+
     /// `dW/dh (r, h) = -h^-(d+1) sigma_d (d f(q) + q f'(q))`, needed for the grad-h terms.
     #[inline(always)]
     fn dw_dh<const D: usize>(r: f64, h: f64) -> f64 {
         let hinv = 1.0 / h;
         let q = r / h;
         -Self::sigma(D) * hinv.powi(D as i32 + 1) * (D as f64 * Self::f(q, D) + q * Self::df(q, D))
+    }
+}
+
+/// A particle's `1/h` and `sigma_d h^-(d+1)`, the factors of its kernel gradient
+/// ([`Kernel::dw_scaled`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GradScale {
+    /// `1 / h`.
+    pub hinv: f64,
+    /// `sigma_d h^-(d+1)`.
+    pub norm: f64,
+}
+
+impl GradScale {
+    /// The factors of kernel `K` in `D` dimensions at support radius `h`.
+    #[inline(always)]
+    pub fn of<K: Kernel, const D: usize>(h: f64) -> Self {
+        let hinv = 1.0 / h;
+        GradScale { hinv, norm: K::sigma(D) * hinv.powi(D as i32 + 1) }
     }
 }
 
