@@ -9,8 +9,14 @@ use rayon::prelude::*;
 use std::time::Instant;
 
 impl<const D: usize> Simulation<D> {
-    /// One kick-drift-kick step of length `min(dt, dt_max)`.
+    /// One kick-drift-kick step of length `min(dt, dt_max)`, on one of the pool's threads
+    /// ([`crate::parallel::on_worker`]).
     pub fn step(&mut self, dt_max: f64) -> Result<()> {
+        crate::parallel::on_worker(|| self.step_here(dt_max))
+    }
+
+    /// [`Self::step`] on the calling thread.
+    fn step_here(&mut self, dt_max: f64) -> Result<()> {
         if self.opts.individual {
             // one sub-step; a new segment reaches at most dt_max (or the longest own step)
             let reach = if self.blocks.running {
@@ -115,7 +121,7 @@ impl<const D: usize> Simulation<D> {
             } else {
                 remaining
             };
-            self.step(dt_max)?;
+            self.step_here(dt_max)?;
             if t_end - self.time < 1e-12 * t_end.abs().max(1.0) {
                 self.time = t_end;
             }
