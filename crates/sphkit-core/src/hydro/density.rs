@@ -232,9 +232,9 @@ fn velocity_derivatives<K: Kernel, const D: usize, M: Metric<D>>(
         let dx = metric.separation(&pts[i], &pts[j]);
         let r = dx.iter().map(|a| a * a).sum::<f64>().sqrt();
         // zero outside the support and for i itself, chosen rather than branched on (a fifth
-        // of the candidates lie outside, unpredictably); a zero term leaves the sums' bits alone
-        let f = mass[j] * K::dw_scaled::<D>(r, grad) / r;
-        let f = if r > 0.0 && r < K::SUPPORT * hr.h { f } else { 0.0 };
+        // of the candidates lie outside, unpredictably); a zero term leaves the sums alone
+        let f = mass[j] * grad.dw::<K, D>(r) / r;
+        let f = if r > 0.0 { f } else { 0.0 };
         let mut vij = [0.0; 3];
         let mut g = [0.0; 3];
         for a in 0..D {

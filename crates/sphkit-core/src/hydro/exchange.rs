@@ -37,17 +37,18 @@ impl Exchange<'_> {
 
 // de_ij/dt = du_ij/dt + v_i . a_ij, a_ij = -f_ij rhat: the pair's term of the total energy
 // equation (Monaghan 1997, J. Comput. Phys. 136, 298)
-/// Pair (i, j)'s term of de_i/dt from its terms of du_i/dt and of the acceleration.
+/// Pair (i, j)'s term of de_i/dt from its terms of du_i/dt and of the acceleration
+/// (`rinv = 1 / r`).
 #[inline(always)]
 pub fn pair_energy_rate<const D: usize>(
     dudt: f64,
     f: f64,
     v_i: &[f64; D],
     dx: &[f64; D],
-    r: f64,
+    rinv: f64,
 ) -> f64 {
     let v_dx: f64 = (0..D).map(|a| v_i[a] * dx[a]).sum();
-    dudt - f * v_dx / r
+    dudt - f * v_dx * rinv
 }
 
 /// One energy given to a neighbour that is not evaluated: `j` receives `de` (per unit mass)
@@ -114,7 +115,7 @@ mod tests {
         let mut v = [0.0; 4];
         apply_ledger_ordered(&mut v, &ledger, &[0, 5, 3, 4]);
         assert_eq!(v[0], 1.0);
-        // v_i . a_ij with a_ij = -f rhat: 2 * (-1.5) along x, plus du/dt
-        assert_eq!(pair_energy_rate(0.25, 1.5, &[2.0, 7.0], &[3.0, 0.0], 3.0), 0.25 - 3.0);
+        // v_i . a_ij with a_ij = -f rhat: 2 * 3 * (-1.5) / r along x (r = 2), plus du/dt
+        assert_eq!(pair_energy_rate(0.25, 1.5, &[2.0, 7.0], &[3.0, 0.0], 0.5), 0.25 - 4.5);
     }
 }

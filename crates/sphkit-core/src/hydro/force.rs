@@ -5,7 +5,7 @@
 //! order, so they are exactly opposite and linear momentum is conserved to round-off.
 
 use super::exchange::{pair_energy_rate, Entry, Exchange, Ledger};
-use super::pressure_energy::{pair_term, Smoothed};
+use super::pressure_energy::{PairFactor, Smoothed};
 use super::viscosity::{conduction_limit, conduction_speed, viscous_pi};
 use super::HydroOptions;
 use crate::kernel::{GradScale, Kernel};
@@ -116,15 +116,16 @@ struct Record<const D: usize> {
     vel: [f64; D],
     mass: f64,
     u: f64,
-    h: f64,
     rho: f64,
     pressure: f64,
     sound: f64,
     alpha: f64,
     /// Its kernel gradient's factors.
     grad: GradScale,
-    /// `P / (Omega rho^2)` (density-energy SPH; unused with the smoothed pressure).
+    /// `P / (Omega rho^2)` (density-energy SPH), or [`PairFactor::scale`] (pressure-energy SPH).
     p_term: f64,
+    /// [`PairFactor::correction`] (pressure-energy SPH; else unused).
+    correction: f64,
     /// The start of its current step ([`Exchange::last`]; 0 without an exchange).
     last: f64,
     /// Its time bin ([`BinLimiter::bins`]; 0 without a limiter).
@@ -140,6 +141,7 @@ impl<const D: usize> ForceInput<'_, D> {
     /// Every particle's record (tree order).
     fn records<K: Kernel>(
         &self,
+        gamma: f64,
         active: Option<&[bool]>,
         limiter: Option<&BinLimiter<'_>>,
         exchange: Option<&Exchange<'_>>,
@@ -150,13 +152,16 @@ impl<const D: usize> ForceInput<'_, D> {
                 vel: self.vel[i],
                 mass: self.mass[i],
                 u: self.u[i],
-                h: self.h[i],
                 rho: self.rho[i],
                 pressure: self.pressure[i],
                 sound: self.sound[i],
                 alpha: self.alpha[i],
                 grad: GradScale::of::<K, D>(self.h[i]),
-                p_term: self.pressure[i] / (self.omega[i] * self.rho[i] * self.rho[i]),
+                p_term: match self.smoothed {
+                    None => self.pressure[i] / (self.omega[i] * self.rho[i] * self.rho[i]),
+                    Some(s) => PairFactor::of(gamma, self.u[i], s[i]).scale,
+                },
+                correction: self.smoothed.map_or(0.0, |s| s[i].correction),
                 last: exchange.map_or(0.0, |e| e.last[i]),
                 bin: limiter.map_or(0, |l| l.bins[i]),
                 active: active.map_or(true, |a| a[i]),
@@ -167,34 +172,33 @@ impl<const D: usize> ForceInput<'_, D> {
 }
 
 /// What particle j (record `b`) adds to particle i (record `a`); returns its terms
-/// `(du_ij/dt, f_ij)`, `a_ij = -f_ij rhat`.
+/// `(du_ij/dt, f_ij)`, `a_ij = -f_ij rhat`, and `1 / r`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn pair<K: Kernel, const D: usize>(
     a: &Record<D>,
     b: &Record<D>,
-    smoothed: Option<(Smoothed, Smoothed)>,
+    pressure_energy: bool,
     o: &HydroOptions,
     dx: &[f64; D],
     r: f64,
     out: &mut ForceOut<D>,
-) -> (f64, f64) {
-    // F = dW/dr, zero outside each particle's own support (computed, then chosen: a branch
-    // here is mispredicted wherever h varies)
-    let (fi, fj) = (K::dw_scaled::<D>(r, a.grad), K::dw_scaled::<D>(r, b.grad));
-    let fi = if r < K::SUPPORT * a.h { fi } else { 0.0 };
-    let fj = if r < K::SUPPORT * b.h { fj } else { 0.0 };
+) -> (f64, f64, f64) {
+    // F = dW/dr, zero outside each particle's own support
+    let (fi, fj) = (a.grad.dw::<K, D>(r), b.grad.dw::<K, D>(r));
     let rinv = 1.0 / r;
     let mut w = 0.0;
     for k in 0..D {
         w += (a.vel[k] - b.vel[k]) * dx[k];
     }
     w *= rinv; // w_ij = v_ij . rhat
-    let (pi_term, pj_term) = match smoothed {
-        // P_i / (Omega_i rho_i^2), per particle
-        None => (a.p_term, b.p_term),
+    let (pi_term, pj_term) = if pressure_energy {
         // pressure-energy SPH: the same equations with these terms   (Hopkins 2013, eqs. 16-18)
-        Some((si, sj)) => (pair_term(o.gamma, a.u, b.u, si), pair_term(o.gamma, b.u, a.u, sj)),
+        let factor = |x: &Record<D>| PairFactor { scale: x.p_term, correction: x.correction };
+        (factor(a).term(b.u), factor(b).term(a.u))
+    } else {
+        // P_i / (Omega_i rho_i^2), per particle
+        (a.p_term, b.p_term)
     };
     // dv_i/dt = -sum_j m_j [P_i/(Omega_i rho_i^2) F_i + P_j/(Omega_j rho_j^2) F_j] rhat   (P12 eq. 64)
     let mut scalar = pi_term * fi + pj_term * fj;
@@ -221,7 +225,7 @@ fn pair<K: Kernel, const D: usize>(
     // signal velocity for the time step: (c_i + c_j)/2 - beta min(w, 0)   (Monaghan 1997)
     let v_sig = 0.5 * (a.sound + b.sound) - o.beta * w.min(0.0);
     out.v_sig = out.v_sig.max(v_sig);
-    (m_j * dudt, m_j * scalar)
+    (m_j * dudt, m_j * scalar, rinv)
 }
 
 /// Accelerations, du/dt and signal velocities of every particle (tree order).
@@ -248,8 +252,8 @@ pub fn force_loop<K: Kernel, const D: usize>(
     let slices = tree.leaf_slices(&mut out);
     let pts = tree.points();
     let h = input.h;
-    let rec = input.records::<K>(active, limiter, exchange);
-    let smoothed = input.smoothed;
+    let rec = input.records::<K>(opts.gamma, active, limiter, exchange);
+    let pressure_energy = input.smoothed.is_some();
     let is_active = |i: usize| rec[i].active;
     let ledger = with_metric!(tree, metric => {
         slices.into_par_iter().enumerate().map_init(
@@ -276,15 +280,14 @@ pub fn force_loop<K: Kernel, const D: usize>(
                     let mut visit = pair_fn(#[inline(always)] |j: usize, r2: f64| {
                         let dx = metric.separation(x, &pts[j]);
                         let r = r2.sqrt();
-                        let s_ij = smoothed.map(|s| (s[i], s[j]));
                         let (a, b) = (&rec[i], &rec[j]);
-                        let (dudt, f) = pair::<K, D>(a, b, s_ij, opts, &dx, r, o);
+                        let (dudt, f, rinv) = pair::<K, D>(a, b, pressure_energy, opts, &dx, r, o);
                         if let Some(l) = limiter {
                             l.visit_bins(i, j, a.bin, b.bin, &mut o.deepest);
                         }
                         if let Some(ex) = exchange {
                             // the energy of the pair's interval: to i, and from j if j sleeps
-                            let de = pair_energy_rate(dudt, f, &a.vel, &dx, r)
+                            let de = pair_energy_rate(dudt, f, &a.vel, &dx, rinv)
                                 * ex.interval(a.last, b.last);
                             o.exchange += de;
                             if b.sleeps {

@@ -71,15 +71,36 @@ pub fn sound_speed(gamma: f64, s: Smoothed, rho: f64) -> f64 {
 }
 
 // (gamma - 1)^2 m_j u_i u_j f_ij / P_i = (gamma - 1) m_j u_i (u_j - A_i) / U_i   (H13 eqs. 16-18)
-/// The pressure term of particle i in its pair with j (per unit m_j and kernel gradient), in
-/// place of density-energy SPH's `P_i / (Omega_i rho_i^2)`; zero where `U_i` is (cold gas).
+/// Particle i's factors of its pressure terms: `scale = (gamma - 1) u_i / U_i` (zero where
+/// `U_i` is: cold gas) and `A_i`, so that a pair costs no division.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PairFactor {
+    /// `(gamma - 1) u_i / U_i`.
+    pub scale: f64,
+    /// `A_i`.
+    pub correction: f64,
+}
+
+impl PairFactor {
+    /// The factors of a particle with energy `u_i` and smoothed energy `s`.
+    #[inline(always)]
+    pub fn of(gamma: f64, u_i: f64, s: Smoothed) -> Self {
+        let scale = if s.energy > 0.0 { (gamma - 1.0) * u_i / s.energy } else { 0.0 };
+        PairFactor { scale, correction: s.correction }
+    }
+
+    /// The pressure term of particle i in its pair with j (per unit m_j and kernel gradient),
+    /// in place of density-energy SPH's `P_i / (Omega_i rho_i^2)`.
+    #[inline(always)]
+    pub fn term(self, u_j: f64) -> f64 {
+        self.scale * (u_j - self.correction)
+    }
+}
+
+/// [`PairFactor::term`] of particle i (energy `u_i`, smoothed energy `s`) with j.
 #[inline(always)]
 pub fn pair_term(gamma: f64, u_i: f64, u_j: f64, s: Smoothed) -> f64 {
-    if s.energy > 0.0 {
-        (gamma - 1.0) * u_i * (u_j - s.correction) / s.energy
-    } else {
-        0.0
-    }
+    PairFactor::of(gamma, u_i, s).term(u_j)
 }
 
 #[cfg(test)]

@@ -57,14 +57,6 @@ pub trait Kernel: Copy + Default + Send + Sync + 'static {
         Self::sigma(D) * hinv.powi(D as i32 + 1) * Self::df(r / h, D)
     }
 
-    /// `dW/dr` of a particle whose [`GradScale`] is `s`: the same function as [`Self::dw`]
-    /// with its divisions done once per particle instead of once per pair (it may differ from
-    /// `dw` in the last bit).
-    #[inline(always)]
-    fn dw_scaled<const D: usize>(r: f64, s: GradScale) -> f64 {
-        s.norm * Self::df(r * s.hinv, D)
-    }
-
     /// `dW/dh (r, h) = -h^-(d+1) sigma_d (d f(q) + q f'(q))`, needed for the grad-h terms.
     #[inline(always)]
     fn dw_dh<const D: usize>(r: f64, h: f64) -> f64 {
@@ -90,6 +82,20 @@ impl GradScale {
     pub fn of<K: Kernel, const D: usize>(h: f64) -> Self {
         let hinv = 1.0 / h;
         GradScale { hinv, norm: K::sigma(D) * hinv.powi(D as i32 + 1) }
+    }
+
+    /// `dW/dr` at `r`, zero outside the support: [`Kernel::dw`] with its divisions done once
+    /// per particle instead of once per pair (it may differ from `dw` in the last bit). The
+    /// support is chosen, not branched on: wherever h varies, the branch is mispredicted.
+    #[inline(always)]
+    pub fn dw<K: Kernel, const D: usize>(self, r: f64) -> f64 {
+        let q = r * self.hinv;
+        let f = self.norm * K::df(q, D);
+        if q < K::SUPPORT {
+            f
+        } else {
+            0.0
+        }
     }
 }
 
