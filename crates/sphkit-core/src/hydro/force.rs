@@ -130,8 +130,6 @@ struct Record<const D: usize> {
     last: f64,
     /// Its time bin ([`BinLimiter::bins`]; 0 without a limiter).
     bin: u8,
-    /// Whether it is computed now.
-    active: bool,
     /// Whether it is not evaluated now anywhere ([`Exchange::evaluated`]): the exchange books
     /// its share of a pair in the ledger.
     sleeps: bool,
@@ -164,7 +162,6 @@ impl<const D: usize> ForceInput<'_, D> {
                 correction: self.smoothed.map_or(0.0, |s| s[i].correction),
                 last: exchange.map_or(0.0, |e| e.last[i]),
                 bin: limiter.map_or(0, |l| l.bins[i]),
-                active: active.map_or(true, |a| a[i]),
                 sleeps: exchange.is_some_and(|e| !e.evaluated.or(active).map_or(true, |a| a[i])),
             })
             .collect()
@@ -254,7 +251,8 @@ pub fn force_loop<K: Kernel, const D: usize>(
     let h = input.h;
     let rec = input.records::<K>(opts.gamma, active, limiter, exchange);
     let pressure_energy = input.smoothed.is_some();
-    let is_active = |i: usize| rec[i].active;
+    // (the flags themselves: a scan of every leaf touches one byte per particle, not a record)
+    let is_active = |i: usize| active.map_or(true, |a| a[i]);
     let ledger = with_metric!(tree, metric => {
         slices.into_par_iter().enumerate().map_init(
             || (NearScan::default(), Vec::<u64>::new()),
