@@ -125,14 +125,19 @@ pub fn density_loop<K: Kernel, const D: usize>(
                         // h grew past the cache: a search of its own for this particle
                         let s = solve_h::<K, D>(tree, i, mass, h_out, opts, &mut b.scratch);
                         b.js.clear();
-                        let js = &mut b.js;
-                        tree.for_each_pair(i, K::SUPPORT * s.h, &mut b.stack, |p| js.push(p.j as u32));
+                        b.cache.clear();
+                        let (js, cache) = (&mut b.js, &mut b.cache);
+                        tree.for_each_pair(i, K::SUPPORT * s.h, &mut b.stack, |p| {
+                            js.push(p.j as u32);
+                            cache.push((p.r, mass[p.j]));
+                        });
                         s
                     }
                 };
-                let (div_v, curl_v) = velocity_derivatives::<K, D, _>(metric, tree, i, &b.js, mass, vel, &hr);
+                // (b.cache holds the distances of b.js, in their order, on every path above)
+                let (div_v, curl_v) = velocity_derivatives::<K, D, _>(metric, tree, i, (&b.js, &b.cache), vel, &hr);
                 let smoothed = u.map_or(Smoothed::default(), |u| {
-                    smoothed_energy::<K, D, _>(metric, tree, i, &b.js, mass, u, (hr.h, hr.rho, hr.omega))
+                    smoothed_energy::<K, D>(&b.js, &b.cache, u, (hr.h, hr.rho, hr.omega))
                 });
                 *o = DensityOut {
                     h: hr.h,
@@ -213,27 +218,26 @@ fn solve_h_ordered<K: Kernel, const D: usize, M: Metric<D>>(
 
 // div v_i = -1/(Omega_i rho_i) sum_j m_j v_ij . grad_i W_ij(h_i)        (P12 eq. 36)
 // curl v_i = 1/(Omega_i rho_i) sum_j m_j v_ij x grad_i W_ij(h_i)         (P12 eq. 37)
-/// `(div v, |curl v|)` of particle i over the candidate neighbours `js`.
+/// `(div v, |curl v|)` of particle i over the candidate neighbours `js` at the distances and
+/// with the masses of `cache` (`(r_j, m_j)` of each, in the same order).
 #[inline(always)]
 fn velocity_derivatives<K: Kernel, const D: usize, M: Metric<D>>(
     metric: M,
     tree: &KdTree<D>,
     i: usize,
-    js: &[u32],
-    mass: &[f64],
+    (js, cache): (&[u32], &[(f64, f64)]),
     vel: &[[f64; D]],
     hr: &HRho,
 ) -> (f64, f64) {
     let pts = tree.points();
     let grad = GradScale::of::<K, D>(hr.h);
     let (mut div, mut curl) = (0.0, [0.0; 3]);
-    for &j in js {
+    for (&j, &(r, m_j)) in js.iter().zip(cache) {
         let j = j as usize;
         let dx = metric.separation(&pts[i], &pts[j]);
-        let r = dx.iter().map(|a| a * a).sum::<f64>().sqrt();
         // zero outside the support and for i itself, chosen rather than branched on (a fifth
         // of the candidates lie outside, unpredictably); a zero term leaves the sums alone
-        let f = mass[j] * grad.dw::<K, D>(r) / r;
+        let f = m_j * grad.dw::<K, D>(r) / r;
         let f = if r > 0.0 { f } else { 0.0 };
         let mut vij = [0.0; 3];
         let mut g = [0.0; 3];

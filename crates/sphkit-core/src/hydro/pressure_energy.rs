@@ -13,8 +13,6 @@
 //! uniform u is exactly density-energy SPH's `m_j P_i / (Omega_i rho_i^2)`.
 
 use crate::kernel::Kernel;
-use crate::space::Metric;
-use crate::tree::KdTree;
 
 /// The smoothed energy density of one particle and its grad-h correction.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -28,28 +26,21 @@ pub struct Smoothed {
 // U_i = sum_j m_j u_j W_ij(h_i),  dU_i/dh_i = sum_j m_j u_j dW_ij/dh_i      (H13)
 // A_i = h_i (dU_i/dh_i) / (d rho_i Omega_i)     (H13's f_ij with h tied to rho, see above)
 /// `U_i` and `A_i` of particle i over the candidate neighbours `js` (i itself among them) at
+/// the distances and with the masses of `cache` (`(r_j, m_j)` of each, in the same order), at
 /// support radius `h`, density `rho` and grad-h term `omega`.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn smoothed_energy<K: Kernel, const D: usize, M: Metric<D>>(
-    metric: M,
-    tree: &KdTree<D>,
-    i: usize,
+pub fn smoothed_energy<K: Kernel, const D: usize>(
     js: &[u32],
-    mass: &[f64],
+    cache: &[(f64, f64)],
     u: &[f64],
     (h, rho, omega): (f64, f64, f64),
 ) -> Smoothed {
-    let pts = tree.points();
     let (mut energy, mut denergy_dh) = (0.0, 0.0);
-    for &j in js {
-        let j = j as usize;
-        let dx = metric.separation(&pts[i], &pts[j]);
-        let r = dx.iter().map(|a| a * a).sum::<f64>().sqrt();
+    for (&j, &(r, m_j)) in js.iter().zip(cache) {
         if r >= K::SUPPORT * h {
             continue;
         }
-        let mu = mass[j] * u[j];
+        let mu = m_j * u[j as usize];
         energy += mu * K::w::<D>(r, h);
         denergy_dh += mu * K::dw_dh::<D>(r, h);
     }
@@ -107,7 +98,7 @@ pub fn pair_term(gamma: f64, u_i: f64, u_j: f64, s: Smoothed) -> f64 {
 mod tests {
     use super::*;
     use crate::kernel::CubicSpline;
-    use crate::space::Open;
+    use crate::tree::KdTree;
 
     fn line(n: usize) -> KdTree<1> {
         let pts: Vec<[f64; 1]> = (0..n).map(|k| [k as f64 * 0.1]).collect();
@@ -123,15 +114,19 @@ mod tests {
         let i = (0..n).find(|&k| (tree.points()[k][0] - 2.0).abs() < 1e-9).unwrap();
         let js: Vec<u32> = (0..n as u32).collect();
         let h = 0.37;
+        let cache: Vec<(f64, f64)> = js
+            .iter()
+            .map(|&j| {
+                ((tree.points()[i][0] - tree.points()[j as usize][0]).abs(), mass[j as usize])
+            })
+            .collect();
         let (mut rho, mut drho) = (0.0, 0.0);
-        for &j in &js {
-            let r = (tree.points()[i][0] - tree.points()[j as usize][0]).abs();
-            rho += 0.1 * CubicSpline::w::<1>(r, h);
-            drho += 0.1 * CubicSpline::dw_dh::<1>(r, h);
+        for &(r, m) in &cache {
+            rho += m * CubicSpline::w::<1>(r, h);
+            drho += m * CubicSpline::dw_dh::<1>(r, h);
         }
         let omega = 1.0 + h * drho / rho;
-        let s =
-            smoothed_energy::<CubicSpline, 1, _>(Open, &tree, i, &js, &mass, &u, (h, rho, omega));
+        let s = smoothed_energy::<CubicSpline, 1>(&js, &cache, &u, (h, rho, omega));
         assert!((s.energy - 2.5 * rho).abs() < 1e-13 * s.energy);
         let gamma = 5.0 / 3.0;
         let de = (gamma - 1.0) * rho * 2.5 / (omega * rho * rho);
