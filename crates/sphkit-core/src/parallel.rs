@@ -83,3 +83,28 @@ pub fn with_avx2<R>(body: impl FnOnce() -> R) -> R {
 unsafe fn avx2<R>(body: impl FnOnce() -> R) -> R {
     body()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rayon::prelude::*;
+
+    #[test]
+    fn on_worker_runs_on_a_pool_thread_and_returns_the_result() {
+        assert_eq!(rayon::current_thread_index(), None);
+        let (index, sum) = on_worker(|| {
+            let s: u64 = (0..1000u64).into_par_iter().sum();
+            (rayon::current_thread_index(), s)
+        });
+        assert!(index.is_some());
+        assert_eq!(sum, 499_500);
+        // already on a pool thread: at once, on the same thread
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let (outer, inner) = pool.install(|| {
+            let outer = rayon::current_thread_index();
+            (outer, on_worker(rayon::current_thread_index))
+        });
+        assert_eq!(outer, inner);
+        assert!(outer.is_some());
+    }
+}

@@ -105,6 +105,34 @@ fn derivative_matches_finite_differences() {
 }
 
 #[test]
+fn grad_scale_gives_dw_to_round_off_and_zero_outside_the_support() {
+    fn check<K: Kernel, const D: usize>() {
+        for h in [0.013, 0.37, 1.0, 2.9] {
+            let s = GradScale::of::<K, D>(h);
+            let peak =
+                (0..=200).map(|i| K::dw::<D>(i as f64 / 200.0 * h, h).abs()).fold(0.0, f64::max);
+            for i in 0..=240 {
+                let r = i as f64 / 200.0 * K::SUPPORT * h;
+                let (exact, scaled) = (K::dw::<D>(r, h), s.dw::<K, D>(r));
+                if r * s.hinv >= K::SUPPORT {
+                    assert_eq!(scaled, 0.0, "{} D={D} h={h} r={r}", K::NAME);
+                } else {
+                    let err = (scaled - exact).abs() / peak.max(1e-300);
+                    assert!(err < 1e-14, "{} D={D} h={h} r={r}: {scaled} vs {exact}", K::NAME);
+                }
+            }
+        }
+    }
+    for kind in KernelKind::ALL {
+        with_kernel!(kind, K => {
+            check::<K, 1>();
+            check::<K, 2>();
+            check::<K, 3>();
+        })
+    }
+}
+
+#[test]
 fn dw_dh_matches_finite_differences() {
     for kind in KernelKind::ALL {
         with_kernel!(kind, K => {
