@@ -23,11 +23,8 @@ pub fn with_workers<R: Send>(workers: Option<usize>, f: impl FnOnce() -> R + Sen
 /// individual time steps starts tens of thousands of small loops, and with one thread those
 /// hand-overs cost 8 % of the run (kernel time in `perf`).
 pub fn on_worker<R: Send>(f: impl FnOnce() -> R + Send) -> R {
-    if rayon::current_thread_index().is_some() {
-        f()
-    } else {
-        rayon::scope(|_| f())
-    }
+    // a scope runs its body on the calling thread where that is a pool thread, else on one
+    rayon::scope(|_| f())
 }
 
 /// `term(lane, item)` for every item in order, `lane` the item's index modulo `L` in chunks of

@@ -88,12 +88,6 @@ impl PairFactor {
     }
 }
 
-/// [`PairFactor::term`] of particle i (energy `u_i`, smoothed energy `s`) with j.
-#[inline(always)]
-pub fn pair_term(gamma: f64, u_i: f64, u_j: f64, s: Smoothed) -> f64 {
-    PairFactor::of(gamma, u_i, s).term(u_j)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,12 +124,12 @@ mod tests {
         assert!((s.energy - 2.5 * rho).abs() < 1e-13 * s.energy);
         let gamma = 5.0 / 3.0;
         let de = (gamma - 1.0) * rho * 2.5 / (omega * rho * rho);
-        let pe = pair_term(gamma, 2.5, 2.5, s);
+        let pe = PairFactor::of(gamma, 2.5, s).term(2.5);
         assert!((pe / de - 1.0).abs() < 1e-13, "{pe} vs {de}");
     }
 
     #[test]
     fn cold_gas_has_no_pressure_term() {
-        assert_eq!(pair_term(1.4, 0.0, 1.0, Smoothed::default()), 0.0);
+        assert_eq!(PairFactor::of(1.4, 0.0, Smoothed::default()).term(1.0), 0.0);
     }
 }

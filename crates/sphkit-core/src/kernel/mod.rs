@@ -67,7 +67,7 @@ pub trait Kernel: Copy + Default + Send + Sync + 'static {
 }
 
 /// A particle's `1/h` and `sigma_d h^-(d+1)`, the factors of its kernel gradient
-/// ([`Kernel::dw_scaled`]).
+/// ([`GradScale::dw`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct GradScale {
     /// `1 / h`.
